@@ -1,0 +1,1 @@
+//! MPC− (paper eq. 8) and MPC+ (eq. 11) solved with Clarabel.

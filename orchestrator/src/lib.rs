@@ -1,0 +1,14 @@
+//! hess-sic orchestrator: loads any FMI 2.0 Co-Simulation FMU and runs closed loops of the
+//! HESS plant with MPC− / MPC+ and the sequential estimator (or the multi-scale EKF baseline).
+//!
+//! | module | what it is |
+//! |---|---|
+//! | [`fmi`] | general FMI 2.0 CS importer: archive, model description, library, instance |
+//! | [`control`] | MPC− (eq. 8) and MPC+ (eq. 11) posed as conic programs, solved by Clarabel |
+//! | [`estimation`] | high-pass filters, the sequential EKFs, the multi-scale EKF baseline |
+//! | [`cli`] | the `hess` command line |
+
+pub mod cli;
+pub mod control;
+pub mod estimation;
+pub mod fmi;

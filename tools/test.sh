@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The test command (README): installs what it needs, then runs every check. Fails on the first error.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export PATH="$HOME/.cargo/bin:$PATH"
+
+step() { printf '\n=== %s ===\n' "$*"; }
+
+step "setup"
+tools/setup.sh
+export HESS_PYTHON="$PWD/.venv/bin/python"
+
+step "format and lints"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --release -- -D warnings
+
+step "unit and integration tests"
+cargo test --workspace --release
+
+echo
+echo "all checks passed"
