@@ -161,8 +161,8 @@ fn energy_balance_internal_equals_delivered_plus_losses() {
         }
         let simpson = |p: &[f64]| {
             let mut s = p[0] + p[sub];
-            for j in 1..sub {
-                s += if j % 2 == 1 { 4.0 } else { 2.0 } * p[j];
+            for (j, v) in p.iter().enumerate().take(sub).skip(1) {
+                s += if j % 2 == 1 { 4.0 } else { 2.0 } * v;
             }
             s / (3.0 * sub as f64)
         };
