@@ -4,4 +4,5 @@
 //! - [`fmi`]: the FMI 2.0 Co-Simulation C ABI around them (protocol, state machine, logging,
 //!   value references), and the variable table from which `modelDescription.xml` is generated.
 
+pub mod fmi;
 pub mod physics;
