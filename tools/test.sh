@@ -14,7 +14,12 @@ step "format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "unit and integration tests"
+step "plant FMU: model description up to date, package"
+cargo xtask model-description --check
+cargo xtask package-fmu
+export HESS_FMU="$PWD/target/fmu/HessPlant.fmu"
+
+step "unit, integration and end-to-end tests (fmpy cross-checks included)"
 cargo test --workspace --release
 
 echo

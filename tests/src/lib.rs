@@ -1,1 +1,110 @@
-//! Helpers shared by the end-to-end tests (see `tests/tests/`).
+//! Helpers shared by the end-to-end tests in `tests/tests/`: a capturing FMI logger, and paths to
+//! the packaged FMU and the Python interpreter that the test command provides.
+
+use std::ffi::{CStr, c_char};
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use fmi2_sys::*;
+
+/// One message received by the logger.
+#[derive(Debug, Clone)]
+pub struct LogRecord {
+    /// The `componentEnvironment` the FMU passed back (the tests use it to tell instances apart).
+    pub env: usize,
+    pub instance: String,
+    pub status: fmi2Status,
+    pub category: String,
+    pub message: String,
+}
+
+static LOG: Mutex<Vec<LogRecord>> = Mutex::new(Vec::new());
+
+unsafe extern "C" {
+    fn e2e_capture_logger(
+        env: fmi2ComponentEnvironment,
+        instance: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        message: fmi2String,
+        ...
+    );
+}
+
+fn lossy(s: *const c_char) -> String {
+    if s.is_null() {
+        "<NULL>".into()
+    } else {
+        unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned()
+    }
+}
+
+#[unsafe(no_mangle)]
+extern "C" fn e2e_record_log(
+    env: fmi2ComponentEnvironment,
+    instance: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: *const c_char,
+) {
+    let record = LogRecord {
+        env: env as usize,
+        instance: lossy(instance),
+        status,
+        category: lossy(category),
+        message: lossy(message),
+    };
+    LOG.lock().unwrap_or_else(|p| p.into_inner()).push(record);
+}
+
+/// Callbacks with the capturing logger and `env` as the component environment.
+pub fn callbacks(env: usize) -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        logger: Some(e2e_capture_logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: env as fmi2ComponentEnvironment,
+    }
+}
+
+/// Messages logged so far with the given environment.
+pub fn messages(env: usize) -> Vec<LogRecord> {
+    LOG.lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .iter()
+        .filter(|r| r.env == env)
+        .cloned()
+        .collect()
+}
+
+pub fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The packaged plant FMU (`HESS_FMU`, default `target/fmu/HessPlant.fmu`); panics with the fix if
+/// it is missing, since a test that needs it must fail rather than skip.
+pub fn plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("target/fmu/HessPlant.fmu"));
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does it)",
+        path.display()
+    );
+    path
+}
+
+/// The Python with fmpy (`HESS_PYTHON`); panics with the fix if it is missing.
+pub fn python() -> PathBuf {
+    let path = std::env::var_os("HESS_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join(".venv/bin/python"));
+    assert!(
+        path.is_file(),
+        "{} is missing: run tools/setup.sh (tools/test.sh does it) or set HESS_PYTHON",
+        path.display()
+    );
+    path
+}

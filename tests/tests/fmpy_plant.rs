@@ -1,0 +1,43 @@
+//! The packaged plant FMU checked by fmpy, the reference importer (`tools/fmu_checks.py`):
+//! validation, closed-form trajectories at several step sizes, two instances in one process, and
+//! an FMU state serialized in one process and restored in another.
+
+use std::process::Command;
+
+fn run_check(check: &str) {
+    let fmu = e2e::plant_fmu();
+    let script = e2e::workspace_root().join("tools/fmu_checks.py");
+    let out = Command::new(e2e::python())
+        .arg(&script)
+        .arg(&fmu)
+        .arg(check)
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "fmu_checks.py {check} failed:\n{stdout}\n{stderr}"
+    );
+}
+
+#[test]
+fn fmpy_validate_reports_no_problem() {
+    run_check("validate");
+}
+
+#[test]
+fn fmpy_simulation_matches_the_closed_form_at_several_step_sizes() {
+    run_check("closed-form");
+}
+
+#[test]
+fn two_instances_in_one_fmpy_process_do_not_interfere() {
+    run_check("two-instances");
+}
+
+#[test]
+fn fmu_state_serialized_in_one_process_continues_identically_in_another() {
+    run_check("state-across-processes");
+}
