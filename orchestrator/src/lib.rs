@@ -6,9 +6,11 @@
 //! | [`fmi`] | general FMI 2.0 CS importer: archive, model description, library, instance |
 //! | [`control`] | MPC− (eq. 8) and MPC+ (eq. 11) posed as conic programs, solved by Clarabel |
 //! | [`estimation`] | high-pass filters, the sequential EKFs, the multi-scale EKF baseline |
+//! | [`scenario`] | drive cycles and the vehicle model that turn them into power demand |
 //! | [`cli`] | the `hess` command line |
 
 pub mod cli;
 pub mod control;
 pub mod estimation;
 pub mod fmi;
+pub mod scenario;
