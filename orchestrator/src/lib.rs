@@ -6,6 +6,7 @@
 //! | [`fmi`] | general FMI 2.0 CS importer: archive, model description, library, instance |
 //! | [`control`] | MPC− (eq. 8) and MPC+ (eq. 11) posed as conic programs, solved by Clarabel |
 //! | [`estimation`] | high-pass filters, the sequential EKFs, the multi-scale EKF baseline |
+//! | [`report`] | figures, spectra and the Markdown report |
 //! | [`scenario`] | drive cycles and the vehicle model that turn them into power demand |
 //! | [`cli`] | the `hess` command line |
 
@@ -13,4 +14,5 @@ pub mod cli;
 pub mod control;
 pub mod estimation;
 pub mod fmi;
+pub mod report;
 pub mod scenario;
