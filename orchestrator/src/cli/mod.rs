@@ -5,6 +5,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod info;
+pub mod mpc;
+mod simulate;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "hess",
@@ -17,13 +21,24 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Print model info, capabilities and variables of an FMU (what `fmpy info` prints)
+    Info(info::Args),
+    /// Simulate an FMI 2.0 Co-Simulation FMU with fmpy's semantics
+    Simulate(simulate::Args),
+    /// One MPC decision from a JSON problem instance on stdin (`hess mpc solve`)
+    Mpc(mpc::Args),
+}
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
 pub fn main() -> ExitCode {
     init_tracing();
     let cli = Cli::parse();
-    let result: Result<(), String> = match cli.command {};
+    let result: Result<(), String> = match cli.command {
+        Command::Info(args) => info::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
+        Command::Mpc(args) => mpc::run(args),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

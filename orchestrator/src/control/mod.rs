@@ -1,1 +1,172 @@
 //! MPC− (paper eq. 8) and MPC+ (eq. 11) solved with Clarabel.
+//!
+//! The closed loop sees only [`Controller`]: give it a [`ControllerInput`] each sample, apply the
+//! [`Command`] of the returned [`Decision`]. The conic formulation is described in
+//! `FORMULATION.md` next to this file.
+//!
+//! | file | what it is |
+//! |---|---|
+//! | `params.rs` | Table I limits, Sec. IV-A presets, injection mode, solver settings |
+//! | `problem.rs` | variable layout and the conic data (P, q, A, b, cones) of one step |
+//! | `sparse.rs` | fixed-pattern CSC assembly (so data can be updated in place) |
+//! | `plan.rs` | a plan in the paper's variables: SC voltages, currents, objective, checks |
+//! | `fallback.rs` | previous plan shifted, bounded rule-based split |
+//! | `mpc.rs` | the controller: one Clarabel solver built once, data updated each step |
+
+mod fallback;
+mod mpc;
+mod params;
+mod plan;
+mod problem;
+mod sparse;
+
+use serde::{Deserialize, Serialize};
+
+pub use mpc::Mpc;
+pub use params::{HessLimits, Injection, MpcParams, SolverSettings};
+pub use plan::{Plan, PlanCheck};
+
+/// What the controller is given each sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerInput {
+    /// Absolute time (s); the injected cosine uses it, so it is phase-continuous across solves.
+    pub t: f64,
+    /// Power demand P_d (kW), positive = traction (HESS discharges), negative = regeneration.
+    pub p_demand_kw: f64,
+    /// Battery SoC (fraction 0..1).
+    pub soc_b: f64,
+    /// SC open-circuit voltage v_SC (V), > 0.
+    pub v_sc: f64,
+    /// Estimated battery pack ohmic resistance R̂_s (Ω), > 0.
+    pub r_s_hat: f64,
+}
+
+/// Currents to apply over the next sample (A, positive = discharge).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    /// Base battery current i_b (A), constant over the horizon (control horizon 1).
+    pub i_b_base: f64,
+    /// Injection amplitude I_ex (A); 0 for MPC−.
+    pub i_ex_amplitude: f64,
+    /// Battery current to apply now: `i_b_base + I_ex cos(2π f t)` (A).
+    pub i_b_applied: f64,
+    /// SC current i_SC (A).
+    pub i_sc: f64,
+}
+
+/// Outcome of the Clarabel solve, one-to-one with Clarabel's statuses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveStatus {
+    Solved,
+    AlmostSolved,
+    MaxIterations,
+    MaxTime,
+    /// Primal or dual infeasible (also the "almost" variants). Should not happen: the problem is
+    /// feasible by construction (FORMULATION.md).
+    Infeasible,
+    NumericalError,
+    InsufficientProgress,
+    /// Unsolved, callback-terminated or a data-update error.
+    Other,
+}
+
+/// Which fallback produced the command when the solver did not return a usable solution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fallback {
+    /// The previous plan shifted by this many steps, still within the bounds at the new state.
+    PreviousPlanShifted { steps: usize },
+    /// Battery takes what it can within its bounds, SC the rest within its current/SoC limits.
+    RuleBasedSplit,
+}
+
+/// What happened in this step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostics {
+    pub status: SolveStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the Clarabel solve (µs), data update excluded.
+    pub solve_time_us: f64,
+    /// Cost of the returned plan evaluated in the paper's variables (FORMULATION.md, "Objective");
+    /// `None` when a fallback produced the command.
+    pub objective: Option<f64>,
+    /// Power-balance slack s (kW): `Σ_k |P_d − P_b,k − P_SC,k| ≤ ε + s`.
+    pub slack_kw: f64,
+    /// Demand not followed at step 0 (kW, ≥ 0): traction not delivered, or regeneration not
+    /// absorbed, beyond nothing (ε is not subtracted).
+    pub unmet_demand_kw: f64,
+    /// Signed step-0 mismatch `P_d − P_b,0 − P_SC,0` (kW).
+    pub power_mismatch_kw: f64,
+    pub fallback: Option<Fallback>,
+}
+
+/// The controller's answer: always a bounded command, with diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    pub command: Command,
+    pub diagnostics: Diagnostics,
+}
+
+/// Errors: rejected configuration or input. Solver trouble is never an error (see [`Fallback`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    #[error("invalid controller input: {field} = {value} ({reason})")]
+    InvalidInput {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("invalid MPC parameters: {0}")]
+    InvalidParams(String),
+    #[error("Clarabel set-up failed: {0}")]
+    Setup(String),
+}
+
+/// A sampled controller for the closed loop.
+pub trait Controller {
+    /// Sampling time T_s (s): call [`Controller::step`] once per sample.
+    fn sample_time(&self) -> f64;
+    /// One decision. `Err` only for rejected input; any solver outcome yields a bounded command.
+    fn step(&mut self, input: &ControllerInput) -> Result<Decision, ControlError>;
+}
+
+impl ControllerInput {
+    /// Reject NaN/inf and out-of-range values before anything reaches the solver.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let err = |field, value, reason| {
+            Err(ControlError::InvalidInput {
+                field,
+                value,
+                reason,
+            })
+        };
+        let fields = [
+            ("t", self.t),
+            ("p_demand_kw", self.p_demand_kw),
+            ("soc_b", self.soc_b),
+            ("v_sc", self.v_sc),
+            ("r_s_hat", self.r_s_hat),
+        ];
+        for (field, value) in fields {
+            if !value.is_finite() {
+                return err(field, value, "must be finite");
+            }
+        }
+        if !(0.0..=1.0).contains(&self.soc_b) {
+            return err("soc_b", self.soc_b, "must be in [0, 1]");
+        }
+        if self.v_sc <= 0.0 {
+            return err("v_sc", self.v_sc, "must be > 0");
+        }
+        if self.r_s_hat <= 0.0 {
+            return err("r_s_hat", self.r_s_hat, "must be > 0");
+        }
+        if self.p_demand_kw.abs() > 1e5 {
+            return err("p_demand_kw", self.p_demand_kw, "must be within ±1e5 kW");
+        }
+        Ok(())
+    }
+}

@@ -63,10 +63,14 @@ impl Vehicle {
                 return Err(format!("vehicle.{name} = {v}: must be finite and >= 0"));
             }
         }
-        for (name, v) in [("eta_drivetrain", self.eta_drivetrain), ("eta_regen", self.eta_regen), ("k_regen", self.k_regen)] {
-            if !(v > 0.0 && v <= 1.0) && !(name == "k_regen" && v == 0.0) {
+        for (name, v) in [("eta_drivetrain", self.eta_drivetrain), ("eta_regen", self.eta_regen)] {
+            if !(v > 0.0 && v <= 1.0) {
                 return Err(format!("vehicle.{name} = {v}: must be in (0, 1]"));
             }
+        }
+        // k_regen = 0 is allowed: all braking by friction.
+        if !(0.0..=1.0).contains(&self.k_regen) {
+            return Err(format!("vehicle.k_regen = {}: must be in [0, 1]", self.k_regen));
         }
         Ok(())
     }

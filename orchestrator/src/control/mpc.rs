@@ -1,0 +1,309 @@
+//! The controller: one Clarabel solver built at construction, its data overwritten each step with
+//! `update_P/q/A/b` (the sparsity pattern and the cones never change, FORMULATION.md).
+
+use std::time::Instant;
+
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
+
+use super::fallback::{self, StoredPlan};
+use super::params::{Injection, MpcParams};
+use super::plan::Plan;
+use super::problem::{self, Layout, ProblemData, S_IB, S_IEX, S_P, S_S, StepData};
+use super::sparse::Pattern;
+use super::{
+    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, SolveStatus,
+};
+
+/// MPC− or MPC+ (per [`MpcParams::injection`]) solved by Clarabel.
+pub struct Mpc {
+    params: MpcParams,
+    layout: Layout,
+    p_pattern: Pattern,
+    a_pattern: Pattern,
+    data: ProblemData,
+    p_nz: Vec<f64>,
+    a_nz: Vec<f64>,
+    solver: DefaultSolver<f64>,
+    prev: Option<StoredPlan>,
+}
+
+impl std::fmt::Debug for Mpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mpc")
+            .field("params", &self.params)
+            .finish_non_exhaustive()
+    }
+}
+
+fn settings(prm: &MpcParams) -> DefaultSettings<f64> {
+    let s = &prm.solver;
+    DefaultSettings {
+        verbose: false,
+        // Presolve would drop rows and forbid the data updates.
+        presolve_enable: false,
+        input_sparse_dropzeros: false,
+        tol_gap_abs: s.tol_gap_abs,
+        tol_gap_rel: s.tol_gap_rel,
+        tol_feas: s.tol_feas,
+        max_iter: s.max_iter,
+        equilibrate_enable: s.equilibrate,
+        iterative_refinement_enable: s.iterative_refinement,
+        ..DefaultSettings::default()
+    }
+}
+
+fn map_status(s: SolverStatus) -> SolveStatus {
+    match s {
+        SolverStatus::Solved => SolveStatus::Solved,
+        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
+        SolverStatus::MaxIterations => SolveStatus::MaxIterations,
+        SolverStatus::MaxTime => SolveStatus::MaxTime,
+        SolverStatus::PrimalInfeasible
+        | SolverStatus::DualInfeasible
+        | SolverStatus::AlmostPrimalInfeasible
+        | SolverStatus::AlmostDualInfeasible => SolveStatus::Infeasible,
+        SolverStatus::NumericalError => SolveStatus::NumericalError,
+        SolverStatus::InsufficientProgress => SolveStatus::InsufficientProgress,
+        SolverStatus::Unsolved | SolverStatus::CallbackTerminated => SolveStatus::Other,
+    }
+}
+
+impl Mpc {
+    /// Validate the parameters and build the solver once (with nominal data).
+    pub fn new(params: MpcParams) -> Result<Self, ControlError> {
+        params.validate()?;
+        let layout = Layout::new(&params);
+        let nominal = StepData {
+            t: 0.0,
+            p_demand_kw: 0.0,
+            soc_b: 0.5 * (params.limits.soc_b_min + params.limits.soc_b_max),
+            v_sc: 0.9 * params.limits.v_sc_max,
+            r_s_hat: params.limits.r_s,
+        };
+        let mut data = ProblemData::default();
+        problem::assemble(&layout, &params, &nominal, &mut data);
+        let n = layout.nvar;
+        let p_pattern = Pattern::new(n, n, &data.p.entries);
+        let a_pattern = Pattern::new(layout.rows(), n, &data.a.entries);
+        let p = p_pattern.matrix(&data.p.values);
+        let a = a_pattern.matrix(&data.a.values);
+        let solver =
+            DefaultSolver::new(&p, &data.q, &a, &data.b, &layout.cones(), settings(&params))
+                .map_err(|e| ControlError::Setup(e.to_string()))?;
+        Ok(Self {
+            p_nz: p.nzval,
+            a_nz: a.nzval,
+            params,
+            layout,
+            p_pattern,
+            a_pattern,
+            data,
+            solver,
+            prev: None,
+        })
+    }
+
+    pub fn params(&self) -> &MpcParams {
+        &self.params
+    }
+
+    /// Change the iteration limit of the solver in place (tests use it to force a fallback).
+    pub fn set_max_iter(&mut self, max_iter: u32) -> Result<(), ControlError> {
+        self.params.solver.max_iter = max_iter;
+        self.solver
+            .update_settings(settings(&self.params))
+            .map_err(|e| ControlError::Setup(e.to_string()))
+    }
+
+    /// Forget the stored plan (e.g. after a jump in time).
+    pub fn reset(&mut self) {
+        self.prev = None;
+    }
+
+    /// Solve one step and return the full plan with the decision (None plan on fallback).
+    pub fn solve(
+        &mut self,
+        input: &ControllerInput,
+    ) -> Result<(Decision, Option<Plan>), ControlError> {
+        input.validate()?;
+        if input.v_sc > 2.0 * self.params.limits.v_sc_max {
+            return Err(ControlError::InvalidInput {
+                field: "v_sc",
+                value: input.v_sc,
+                reason: "must be <= 2 v_sc_max",
+            });
+        }
+        let d = StepData {
+            t: input.t,
+            p_demand_kw: input.p_demand_kw,
+            soc_b: input.soc_b,
+            v_sc: input.v_sc,
+            r_s_hat: input.r_s_hat,
+        };
+        let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
+        problem::assemble(&self.layout, &self.params, &d, &mut self.data);
+        self.p_pattern.scatter(&self.data.p.values, &mut self.p_nz);
+        self.a_pattern.scatter(&self.data.a.values, &mut self.a_nz);
+        let updated = self
+            .solver
+            .update_P(&self.p_nz)
+            .and_then(|()| self.solver.update_q(&self.data.q))
+            .and_then(|()| self.solver.update_A(&self.a_nz))
+            .and_then(|()| self.solver.update_b(&self.data.b));
+
+        let (status, iterations, solve_time_us) = if updated.is_ok() {
+            let start = Instant::now();
+            self.solver.solve();
+            let us = start.elapsed().as_secs_f64() * 1e6;
+            let sol = &self.solver.solution;
+            (map_status(sol.status), sol.iterations, us)
+        } else {
+            (SolveStatus::Other, 0, 0.0)
+        };
+        let usable = status == SolveStatus::Solved
+            || (status == SolveStatus::AlmostSolved && self.params.solver.accept_almost_solved);
+        let accepted = if usable {
+            self.accept(&d, cos0, status, iterations, solve_time_us)
+        } else {
+            None
+        };
+        if let Some((decision, plan)) = accepted {
+            return Ok((decision, Some(plan)));
+        }
+        Ok((
+            self.fallback(&d, cos0, status, iterations, solve_time_us),
+            None,
+        ))
+    }
+
+    /// Turn the solver's x into a plan and a bounded command; None if x is not finite.
+    fn accept(
+        &mut self,
+        d: &StepData,
+        cos0: f64,
+        status: SolveStatus,
+        iterations: u32,
+        solve_time_us: f64,
+    ) -> Option<(Decision, Plan)> {
+        let x = &self.solver.solution.x;
+        if x.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let lay = &self.layout;
+        let i_b = S_IB * x[lay.ib];
+        let i_ex = match (&self.params.injection, lay.iex) {
+            (Injection::Optimised { .. }, Some((ie, _))) => S_IEX * x[ie],
+            (Injection::Fixed { i_ex, .. }, _) => *i_ex,
+            _ => 0.0,
+        };
+        let p_sc: Vec<f64> = (0..lay.n).map(|k| S_P * x[lay.p(k)]).collect();
+        let slack_solver = S_S * x[lay.s];
+        let plan = Plan::evaluate(
+            &self.params,
+            d.t,
+            d.p_demand_kw,
+            d.soc_b,
+            d.v_sc,
+            d.r_s_hat,
+            i_b,
+            i_ex,
+            &p_sc,
+        );
+        let raw = Command {
+            i_b_base: i_b,
+            i_ex_amplitude: i_ex,
+            i_b_applied: i_b + i_ex * cos0,
+            i_sc: plan.i_sc[0],
+        };
+        let command = fallback::clamp(&self.params, d, cos0, raw);
+        self.prev = Some(StoredPlan {
+            t0: d.t,
+            i_b,
+            i_ex,
+            p_sc_kw: p_sc,
+        });
+        let diagnostics = Diagnostics {
+            status,
+            iterations,
+            solve_time_us,
+            objective: Some(plan.objective),
+            slack_kw: slack_solver.max(0.0),
+            ..step0_balance(&self.params, d, &command)
+        };
+        Some((
+            Decision {
+                command,
+                diagnostics,
+            },
+            plan,
+        ))
+    }
+
+    fn fallback(
+        &mut self,
+        d: &StepData,
+        cos0: f64,
+        status: SolveStatus,
+        iterations: u32,
+        solve_time_us: f64,
+    ) -> Decision {
+        let shifted = self
+            .prev
+            .as_ref()
+            .and_then(|p| fallback::shifted(&self.params, d, cos0, p));
+        let (command, which) = match shifted {
+            Some((c, f)) => (c, f),
+            None => {
+                // The stored plan cannot be shifted again once the rule-based split was used.
+                self.prev = None;
+                (
+                    fallback::rule_based(&self.params, d, cos0),
+                    super::Fallback::RuleBasedSplit,
+                )
+            }
+        };
+        Decision {
+            command,
+            diagnostics: Diagnostics {
+                status,
+                iterations,
+                solve_time_us,
+                objective: None,
+                fallback: Some(which),
+                ..step0_balance(&self.params, d, &command)
+            },
+        }
+    }
+}
+
+/// Step-0 balance fields of the diagnostics for a command (slack_kw is the step-0 |mismatch|
+/// beyond ε, overwritten by the solver's slack when solved).
+fn step0_balance(prm: &MpcParams, d: &StepData, c: &Command) -> Diagnostics {
+    let p_sc = d.v_sc * c.i_sc / 1000.0;
+    let mismatch = d.p_demand_kw - prm.limits.v_b * c.i_b_applied / 1000.0 - p_sc;
+    let unmet = if d.p_demand_kw >= 0.0 {
+        mismatch.max(0.0)
+    } else {
+        (-mismatch).max(0.0)
+    };
+    Diagnostics {
+        status: SolveStatus::Other,
+        iterations: 0,
+        solve_time_us: 0.0,
+        objective: None,
+        slack_kw: (mismatch.abs() - prm.epsilon_kw).max(0.0),
+        unmet_demand_kw: unmet,
+        power_mismatch_kw: mismatch,
+        fallback: None,
+    }
+}
+
+impl Controller for Mpc {
+    fn sample_time(&self) -> f64 {
+        self.params.ts
+    }
+
+    fn step(&mut self, input: &ControllerInput) -> Result<Decision, ControlError> {
+        self.solve(input).map(|(decision, _)| decision)
+    }
+}

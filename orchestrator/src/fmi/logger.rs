@@ -1,0 +1,147 @@
+//! Rust half of the FMI logger bridge: `logger.c` formats the variadic message and calls
+//! [`hess_fmi2_log_forward`], which emits a `tracing` event and keeps the most recent messages
+//! of the instance for error reports.
+//!
+//! No global state: the FMU passes `componentEnvironment` back on every call, and the importer
+//! sets it to the instance's [`LogSink`] (boxed, so its address is stable for the instance's life).
+
+use std::collections::VecDeque;
+use std::ffi::{CStr, c_char, c_void};
+use std::sync::Mutex;
+
+use fmi2_sys::{fmi2CallbackFunctions, fmi2ComponentEnvironment, fmi2Status, fmi2String};
+
+use super::status::Status;
+
+/// How many messages an instance keeps (a chatty FMU must not grow memory without bound).
+const KEPT_MESSAGES: usize = 200;
+
+unsafe extern "C" {
+    fn hess_fmi2_logger(
+        env: fmi2ComponentEnvironment,
+        instance_name: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        message: fmi2String,
+        ...
+    );
+    fn hess_fmi2_allocate_memory(nobj: usize, size: usize) -> *mut c_void;
+    fn hess_fmi2_free_memory(obj: *mut c_void);
+}
+
+/// One message the FMU logged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogMessage {
+    pub status: Status,
+    pub category: String,
+    pub message: String,
+}
+
+/// Per-instance receiver of the FMU's log messages.
+#[derive(Debug)]
+pub struct LogSink {
+    instance_name: String,
+    messages: Mutex<VecDeque<LogMessage>>,
+}
+
+impl LogSink {
+    pub fn new(instance_name: &str) -> Self {
+        Self {
+            instance_name: instance_name.to_owned(),
+            messages: Mutex::new(VecDeque::new()),
+        }
+    }
+
+    fn push(&self, message: LogMessage) {
+        // A poisoned lock only means another thread panicked mid-push; the queue is still usable.
+        let mut messages = self.messages.lock().unwrap_or_else(|e| e.into_inner());
+        if messages.len() == KEPT_MESSAGES {
+            messages.pop_front();
+        }
+        messages.push_back(message);
+    }
+
+    /// The kept messages, oldest first.
+    pub fn instance_name(&self) -> &str {
+        &self.instance_name
+    }
+
+    pub fn messages(&self) -> Vec<LogMessage> {
+        let messages = self.messages.lock().unwrap_or_else(|e| e.into_inner());
+        messages.iter().cloned().collect()
+    }
+
+    /// Warnings and errors logged so far, one per line, for appending to an error message.
+    pub fn problems(&self) -> String {
+        self.messages()
+            .iter()
+            .filter(|m| m.status != Status::Ok)
+            .map(|m| format!("[{} {}] {}", m.status, m.category, m.message))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    /// The callback struct to hand to `fmi2Instantiate`, pointing back at this sink. The sink
+    /// must stay at this address (boxed) until after `fmi2FreeInstance`.
+    pub fn callbacks(&self) -> fmi2CallbackFunctions {
+        fmi2CallbackFunctions {
+            logger: Some(hess_fmi2_logger),
+            allocateMemory: Some(hess_fmi2_allocate_memory),
+            freeMemory: Some(hess_fmi2_free_memory),
+            stepFinished: None,
+            componentEnvironment: (self as *const Self).cast_mut().cast(),
+        }
+    }
+}
+
+/// Text of a possibly-null C string.
+unsafe fn text(s: *const c_char) -> String {
+    if s.is_null() {
+        String::new()
+    } else {
+        // SAFETY: the FMU passes NUL-terminated strings (FMI 2.0 §2.1.5); checked non-null.
+        unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned()
+    }
+}
+
+/// Called by `logger.c` with the formatted message. Never unwinds into C.
+///
+/// # Safety
+/// The string arguments are null or NUL-terminated; `env` is null or points at a live
+/// [`LogSink`] (the importer sets it so in the callbacks of every instance).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn hess_fmi2_log_forward(
+    env: fmi2ComponentEnvironment,
+    instance_name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+) {
+    let _ = std::panic::catch_unwind(|| {
+        // SAFETY: pointers come from the FMU per the logger's contract; `text` checks for null.
+        let (instance, category, message) =
+            unsafe { (text(instance_name), text(category), text(message)) };
+        let status = Status::from_raw(status).unwrap_or(Status::Error);
+        match status {
+            Status::Ok | Status::Pending => {
+                tracing::debug!(target: "fmu", instance, category, "{message}")
+            }
+            Status::Warning | Status::Discard => {
+                tracing::warn!(target: "fmu", instance, category, %status, "{message}")
+            }
+            Status::Error | Status::Fatal => {
+                tracing::error!(target: "fmu", instance, category, %status, "{message}")
+            }
+        }
+        if !env.is_null() {
+            // SAFETY: the importer sets componentEnvironment to a LogSink that outlives the
+            // instance (it is freed after fmi2FreeInstance). Only `&self` methods are used.
+            let sink = unsafe { &*(env as *const LogSink) };
+            sink.push(LogMessage {
+                status,
+                category,
+                message,
+            });
+        }
+    });
+}

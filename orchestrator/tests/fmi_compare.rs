@@ -1,0 +1,263 @@
+//! `hess simulate` against `fmpy.simulate_fmu`, through `tools/fmpy_compare.py`: same time
+//! column, every output within 1e-12 relative. For the C fixture FMU, a pythonfmu FMU (a
+//! different exporter) and the plant FMU, each with step, ramp and repeated-timestamp inputs.
+
+#[path = "fixtures/support.rs"]
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use support::*;
+
+fn compare_all_inputs(
+    fmu: &Path,
+    input_name: &str,
+    amplitude: f64,
+    stop: f64,
+    interval: &str,
+    envs: &[(String, String)],
+) {
+    let dir = tempfile::tempdir().unwrap();
+    for (case, csv) in standard_inputs(dir.path(), input_name, amplitude, stop) {
+        let report = fmpy_compare(
+            fmu,
+            &[
+                "--input",
+                csv.to_str().unwrap(),
+                "--stop-time",
+                &stop.to_string(),
+                "--output-interval",
+                interval,
+            ],
+            envs,
+        );
+        eprintln!("{} / {case}: {report}", fmu.display());
+    }
+}
+
+#[test]
+fn c_fixture_default_experiment_matches_fmpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_fixture_fmu(dir.path(), "cosim", &Variant::default());
+    // No options: DefaultExperiment (0..4 s, step 0.1), all outputs, start values applied.
+    fmpy_compare(
+        &fmu,
+        &[
+            "--start",
+            "gain=3",
+            "--start",
+            "offset=-1.5",
+            "--start",
+            "mode=2",
+        ],
+        &[],
+    );
+}
+
+#[test]
+fn c_fixture_inputs_match_fmpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_fixture_fmu(dir.path(), "cosim", &Variant::default());
+    compare_all_inputs(&fmu, "u", 3.7, 4.0, "0.1", &[]);
+}
+
+#[test]
+fn c_fixture_fixed_step_ignores_input_events_like_fmpy() {
+    // canHandleVariableCommunicationStepSize="false": no extra communication points at jumps.
+    let dir = tempfile::tempdir().unwrap();
+    let variant = Variant {
+        variable_step: false,
+        ..Variant::default()
+    };
+    let fmu = build_fixture_fmu(dir.path(), "cosim", &variant);
+    compare_all_inputs(&fmu, "u", 1.3, 4.0, "0.1", &[]);
+    // A stop time off the grid: fmpy stops at the last full step.
+    fmpy_compare(
+        &fmu,
+        &["--stop-time", "1.05", "--output-interval", "0.1"],
+        &[],
+    );
+}
+
+#[test]
+fn c_fixture_discrete_integer_input_matches_fmpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_fixture_fmu(dir.path(), "cosim", &Variant::default());
+    let csv = dir.path().join("mode.csv");
+    write_input(
+        &csv,
+        &["time", "u", "mode"],
+        &[
+            &[0.0, 1.0, 0.0],
+            &[0.55, 2.0, 1.0],
+            &[1.0, 2.0, 3.0],
+            &[1.0, -1.0, 3.7],
+            &[2.0, 0.0, -2.2],
+        ],
+    );
+    fmpy_compare(
+        &fmu,
+        &[
+            "--input",
+            csv.to_str().unwrap(),
+            "--stop-time",
+            "2.5",
+            "--output-interval",
+            "0.2",
+        ],
+        &[],
+    );
+}
+
+/// Environment for a process that loads a pythonfmu FMU: its binary embeds CPython but does
+/// not link libpython (it expects to be loaded by a Python process), so the library is
+/// preloaded, and PYTHONHOME points the embedded interpreter at its standard library.
+fn pythonfmu_env(python: &Path) -> Vec<(String, String)> {
+    let out = Command::new(python)
+        .args(["-c", "import sys, sysconfig; print(sysconfig.get_config_var('LIBDIR') + '/' + sysconfig.get_config_var('LDLIBRARY')); print(sys.base_prefix)"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let libpython = lines.next().unwrap().to_owned();
+    let home = lines.next().unwrap().to_owned();
+    assert!(
+        Path::new(&libpython).exists(),
+        "{libpython} (the shared libpython pythonfmu FMUs need) is missing; run tools/setup.sh with a Python built with --enable-shared"
+    );
+    vec![
+        ("LD_PRELOAD".into(), libpython),
+        ("PYTHONHOME".into(), home),
+    ]
+}
+
+fn build_pythonfmu(dir: &Path) -> PathBuf {
+    let python = python();
+    let script = fixtures().join("pythonfmu/PyIntegrator.py");
+    let out = Command::new(&python)
+        .args(["-m", "pythonfmu", "build", "-f"])
+        .arg(&script)
+        .arg("-d")
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "pythonfmu build failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir.join("PyIntegrator.fmu")
+}
+
+#[test]
+fn pythonfmu_fmu_matches_fmpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_pythonfmu(dir.path());
+    let env = pythonfmu_env(&python());
+    fmpy_compare(&fmu, &["--start", "k=-1.25"], &env);
+    compare_all_inputs(&fmu, "u", 2.0, 2.0, "0.05", &env);
+}
+
+#[test]
+fn pythonfmu_info_matches_fmpy_info() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_pythonfmu(dir.path());
+    let hess = Command::new(hess()).arg("info").arg(&fmu).output().unwrap();
+    let fmpy = Command::new(python())
+        .args(["-m", "fmpy.cli", "info"])
+        .arg(&fmu)
+        .output()
+        .unwrap();
+    assert!(
+        hess.status.success(),
+        "{}",
+        String::from_utf8_lossy(&hess.stderr)
+    );
+    assert!(
+        fmpy.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fmpy.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&hess.stdout),
+        String::from_utf8_lossy(&fmpy.stdout)
+    );
+}
+
+#[test]
+fn c_fixture_info_matches_fmpy_info() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build_fixture_fmu(dir.path(), "cosim", &Variant::default());
+    let hess = Command::new(hess()).arg("info").arg(&fmu).output().unwrap();
+    let fmpy = Command::new(python())
+        .args(["-m", "fmpy.cli", "info"])
+        .arg(&fmu)
+        .output()
+        .unwrap();
+    assert!(
+        hess.status.success(),
+        "{}",
+        String::from_utf8_lossy(&hess.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&hess.stdout),
+        String::from_utf8_lossy(&fmpy.stdout)
+    );
+}
+
+/// The plant FMU (`cargo xtask package-fmu`, or `HESS_FMU`).
+fn plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("target/fmu/HessPlant.fmu"));
+    assert!(
+        path.is_file(),
+        "plant FMU {} is missing: build it with `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
+        path.display()
+    );
+    path
+}
+
+#[test]
+fn plant_fmu_battery_current_inputs_match_fmpy() {
+    let fmu = plant_fmu();
+    // Battery current i_b in A (SC current held at its start value), 0..60 s at 0.1 s.
+    compare_all_inputs(&fmu, "i_b", 80.0, 60.0, "0.1", &[]);
+}
+
+#[test]
+fn plant_fmu_both_currents_match_fmpy() {
+    let fmu = plant_fmu();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("both.csv");
+    write_input(
+        &csv,
+        &["time", "i_b", "i_sc"],
+        &[
+            &[0.0, 20.0, -30.0],
+            &[10.0, 20.0, -30.0],
+            &[10.0, -50.0, 60.0],
+            &[12.345, -50.0, 60.0],
+            &[12.345, 10.0, 10.0],
+            &[25.0, 120.0, 0.0],
+            &[40.0, 0.0, -100.0],
+        ],
+    );
+    fmpy_compare(
+        &fmu,
+        &[
+            "--input",
+            csv.to_str().unwrap(),
+            "--stop-time",
+            "45",
+            "--output-interval",
+            "0.2",
+            "--start",
+            "seed=7",
+        ],
+        &[],
+    );
+    drop(dir);
+}
