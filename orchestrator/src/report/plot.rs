@@ -18,10 +18,18 @@ pub struct Series {
 
 impl Series {
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, dashed: false }
+        Self {
+            name: name.into(),
+            points,
+            dashed: false,
+        }
     }
     pub fn reference(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, dashed: true }
+        Self {
+            name: name.into(),
+            points,
+            dashed: true,
+        }
     }
 }
 
@@ -35,7 +43,12 @@ pub struct Panel {
 
 impl Panel {
     pub fn new(title: impl Into<String>, y_label: impl Into<String>, series: Vec<Series>) -> Self {
-        Self { title: title.into(), y_label: y_label.into(), series, y_range: None }
+        Self {
+            title: title.into(),
+            y_label: y_label.into(),
+            series,
+            y_range: None,
+        }
     }
     pub fn with_y_range(mut self, lo: f64, hi: f64) -> Self {
         self.y_range = Some((lo, hi));
@@ -43,7 +56,14 @@ impl Panel {
     }
 }
 
-const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(255, 127, 14), RGBColor(148, 103, 189), RGBColor(23, 190, 207)];
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+];
 
 fn register_fonts() {
     static ONCE: Once = Once::new();
@@ -78,12 +98,28 @@ pub fn figure(path: &Path, title: &str, x_label: &str, panels: &[Panel]) -> Resu
     let height = 60 + 300 * panels.len() as u32;
     let root = BitMapBackend::new(path, (1200, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let root = root.titled(title, ("sans-serif", 26)).map_err(|e| err(&e))?;
+    let root = root
+        .titled(title, ("sans-serif", 26))
+        .map_err(|e| err(&e))?;
     let areas = root.split_evenly((panels.len(), 1));
-    let x_all = range(panels.iter().flat_map(|p| p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0))));
-    let x_span = (x_all.0 + (x_all.1 - x_all.0) / 1.1 * 0.05, x_all.1 - (x_all.1 - x_all.0) / 1.1 * 0.05);
+    let x_all = range(
+        panels
+            .iter()
+            .flat_map(|p| p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0))),
+    );
+    let x_span = (
+        x_all.0 + (x_all.1 - x_all.0) / 1.1 * 0.05,
+        x_all.1 - (x_all.1 - x_all.0) / 1.1 * 0.05,
+    );
     for (panel, area) in panels.iter().zip(areas.iter()) {
-        let y = panel.y_range.unwrap_or_else(|| range(panel.series.iter().flat_map(|s| s.points.iter().map(|q| q.1))));
+        let y = panel.y_range.unwrap_or_else(|| {
+            range(
+                panel
+                    .series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|q| q.1)),
+            )
+        });
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 20))
             .margin(10)
@@ -102,10 +138,19 @@ pub fn figure(path: &Path, title: &str, x_label: &str, panels: &[Panel]) -> Resu
             .map_err(|e| err(&e))?;
         for (k, s) in panel.series.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
-            let style = ShapeStyle { color: color.to_rgba(), filled: true, stroke_width: if s.dashed { 1 } else { 2 } };
+            let style = ShapeStyle {
+                color: color.to_rgba(),
+                filled: true,
+                stroke_width: if s.dashed { 1 } else { 2 },
+            };
             let drawn = if s.dashed {
                 let step = (s.points.len() / 120).max(1);
-                chart.draw_series(s.points.iter().step_by(step).map(|&(x, y)| Circle::new((x, y), 2, style)))
+                chart.draw_series(
+                    s.points
+                        .iter()
+                        .step_by(step)
+                        .map(|&(x, y)| Circle::new((x, y), 2, style)),
+                )
             } else {
                 chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
             };
@@ -135,8 +180,17 @@ mod tests {
     fn a_figure_renders_to_a_png_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("f.png");
-        let sine: Vec<_> = (0..200).map(|k| (k as f64, (k as f64 * 0.1).sin())).collect();
-        let panels = [Panel::new("sine", "y", vec![Series::line("sin", sine.clone()), Series::reference("truth", sine)])];
+        let sine: Vec<_> = (0..200)
+            .map(|k| (k as f64, (k as f64 * 0.1).sin()))
+            .collect();
+        let panels = [Panel::new(
+            "sine",
+            "y",
+            vec![
+                Series::line("sin", sine.clone()),
+                Series::reference("truth", sine),
+            ],
+        )];
         figure(&path, "test", "t (s)", &panels).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");

@@ -17,6 +17,22 @@ pub fn amplitude_at(x: &[f64], dt: f64, f: f64) -> f64 {
     2.0 * (re * re + im * im).sqrt() / x.len() as f64
 }
 
+/// As [`amplitude_at`] for samples `x[k]` taken at arbitrary times `t[k]` (s): the lock-in of a
+/// record whose sample time changes (the SIC sequence switches from 0.2 s to 1 s).
+pub fn amplitude_at_times(t: &[f64], x: &[f64], f: f64) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    let w = std::f64::consts::TAU * f;
+    let (mut re, mut im) = (0.0, 0.0);
+    for (&tk, &v) in t.iter().zip(x) {
+        let (s, c) = (w * tk).sin_cos();
+        re += v * c;
+        im -= v * s;
+    }
+    2.0 * (re * re + im * im).sqrt() / x.len() as f64
+}
+
 /// Single-sided amplitude spectrum on the DFT bins up to `f_max` (Hz), mean removed.
 pub fn amplitude_spectrum(x: &[f64], dt: f64, f_max: f64) -> Vec<(f64, f64)> {
     let n = x.len();
@@ -27,7 +43,9 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64, f_max: f64) -> Vec<(f64, f64)> {
     let centred: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let df = 1.0 / (n as f64 * dt);
     let bins = ((f_max / df) as usize).min(n / 2);
-    (1..=bins).map(|k| (k as f64 * df, amplitude_at(&centred, dt, k as f64 * df))).collect()
+    (1..=bins)
+        .map(|k| (k as f64 * df, amplitude_at(&centred, dt, k as f64 * df)))
+        .collect()
 }
 
 #[cfg(test)]
@@ -37,11 +55,25 @@ mod tests {
     #[test]
     fn a_cosine_shows_its_amplitude_at_its_frequency_only() {
         let dt = 0.2;
-        let x: Vec<f64> = (0..1000).map(|k| 3.0 + 5.0 * (std::f64::consts::TAU * 0.5 * k as f64 * dt + 0.3).cos()).collect();
+        let x: Vec<f64> = (0..1000)
+            .map(|k| 3.0 + 5.0 * (std::f64::consts::TAU * 0.5 * k as f64 * dt + 0.3).cos())
+            .collect();
         assert!((amplitude_at(&x, dt, 0.5) - 5.0).abs() < 1e-9);
         let s = amplitude_spectrum(&x, dt, 2.5);
-        let peak = s.iter().cloned().fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-        assert!((peak.0 - 0.5).abs() < 1e-9 && (peak.1 - 5.0).abs() < 1e-9, "{peak:?}");
-        assert!(s.iter().filter(|p| (p.0 - 0.5).abs() > 1e-6).all(|p| p.1 < 1e-9));
+        let peak = s
+            .iter()
+            .cloned()
+            .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        assert!(
+            (peak.0 - 0.5).abs() < 1e-9 && (peak.1 - 5.0).abs() < 1e-9,
+            "{peak:?}"
+        );
+        assert!(
+            s.iter()
+                .filter(|p| (p.0 - 0.5).abs() > 1e-6)
+                .all(|p| p.1 < 1e-9)
+        );
+        let t: Vec<f64> = (0..1000).map(|k| 7.0 + k as f64 * dt).collect();
+        assert!((amplitude_at_times(&t, &x, 0.5) - 5.0).abs() < 1e-9);
     }
 }

@@ -51,26 +51,39 @@ const G: f64 = 9.81;
 impl Vehicle {
     /// Check every value; the error names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [("mass_kg", self.mass_kg), ("frontal_area_m2", self.frontal_area_m2), ("air_density", self.air_density)];
+        let positive = [
+            ("mass_kg", self.mass_kg),
+            ("frontal_area_m2", self.frontal_area_m2),
+            ("air_density", self.air_density),
+        ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("vehicle.{name} = {v}: must be finite and > 0"));
             }
         }
-        let nonneg = [("drag_coefficient", self.drag_coefficient), ("rolling_coefficient", self.rolling_coefficient)];
+        let nonneg = [
+            ("drag_coefficient", self.drag_coefficient),
+            ("rolling_coefficient", self.rolling_coefficient),
+        ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("vehicle.{name} = {v}: must be finite and >= 0"));
             }
         }
-        for (name, v) in [("eta_drivetrain", self.eta_drivetrain), ("eta_regen", self.eta_regen)] {
+        for (name, v) in [
+            ("eta_drivetrain", self.eta_drivetrain),
+            ("eta_regen", self.eta_regen),
+        ] {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(format!("vehicle.{name} = {v}: must be in (0, 1]"));
             }
         }
         // k_regen = 0 is allowed: all braking by friction.
         if !(0.0..=1.0).contains(&self.k_regen) {
-            return Err(format!("vehicle.k_regen = {}: must be in [0, 1]", self.k_regen));
+            return Err(format!(
+                "vehicle.k_regen = {}: must be in [0, 1]",
+                self.k_regen
+            ));
         }
         Ok(())
     }
@@ -83,10 +96,20 @@ impl Vehicle {
             .map(|w| {
                 let v = 0.5 * (w[0] + w[1]);
                 let a = (w[1] - w[0]) / cycle.dt;
-                let rolling = if v > 0.0 { self.mass_kg * G * self.rolling_coefficient } else { 0.0 };
-                let force = self.mass_kg * a + 0.5 * self.air_density * self.drag_coefficient * self.frontal_area_m2 * v * v + rolling;
+                let rolling = if v > 0.0 {
+                    self.mass_kg * G * self.rolling_coefficient
+                } else {
+                    0.0
+                };
+                let force = self.mass_kg * a
+                    + 0.5 * self.air_density * self.drag_coefficient * self.frontal_area_m2 * v * v
+                    + rolling;
                 let p_wheel = force * v;
-                let p = if p_wheel >= 0.0 { p_wheel / self.eta_drivetrain } else { p_wheel * self.eta_regen * self.k_regen };
+                let p = if p_wheel >= 0.0 {
+                    p_wheel / self.eta_drivetrain
+                } else {
+                    p_wheel * self.eta_regen * self.k_regen
+                };
                 p / 1000.0
             })
             .collect()
@@ -103,7 +126,11 @@ pub struct DemandProfile {
 
 impl DemandProfile {
     pub fn new(vehicle: &Vehicle, cycle: &DriveCycle, cycles: usize) -> Self {
-        Self { dt: cycle.dt, p_kw: vehicle.power_demand_kw(cycle), cycles }
+        Self {
+            dt: cycle.dt,
+            p_kw: vehicle.power_demand_kw(cycle),
+            cycles,
+        }
     }
 
     /// Duration of one cycle (s).
@@ -147,9 +174,15 @@ mod tests {
 
     #[test]
     fn invalid_vehicle_values_name_the_field() {
-        let v = Vehicle { eta_regen: 1.5, ..Vehicle::default() };
+        let v = Vehicle {
+            eta_regen: 1.5,
+            ..Vehicle::default()
+        };
         assert!(v.validate().unwrap_err().contains("vehicle.eta_regen"));
-        let v = Vehicle { mass_kg: f64::NAN, ..Vehicle::default() };
+        let v = Vehicle {
+            mass_kg: f64::NAN,
+            ..Vehicle::default()
+        };
         assert!(v.validate().unwrap_err().contains("vehicle.mass_kg"));
     }
 }
