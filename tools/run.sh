@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
-# The run command (README): builds and packages the plant FMU, then runs the main job.
+# The run command (README): builds and packages the plant FMU, then regenerates the paper's
+# results on the built-in default scenario (`paper` preset, Manhattan bus cycle) into out/reproduce:
+# report.md, summary.json, figures/*.png and one folder of CSVs per arm.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
-cargo build --release --workspace
+cargo xtask package-fmu
+cargo build --release -p orchestrator --bin hess
+./target/release/hess reproduce --fmu target/fmu/HessPlant.fmu --out out/reproduce "$@"

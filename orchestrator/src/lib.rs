@@ -7,6 +7,7 @@
 //! | [`control`] | MPC− (eq. 8) and MPC+ (eq. 11) posed as conic programs, solved by Clarabel |
 //! | [`estimation`] | high-pass filters, the sequential EKFs, the multi-scale EKF baseline |
 //! | [`report`] | figures, spectra and the Markdown report |
+//! | [`runner`] | the closed loop over the plant FMU (MPC + estimator + supervisor) |
 //! | [`scenario`] | drive cycles and the vehicle model that turn them into power demand |
 //! | [`cli`] | the `hess` command line |
 
@@ -15,4 +16,5 @@ pub mod control;
 pub mod estimation;
 pub mod fmi;
 pub mod report;
+pub mod runner;
 pub mod scenario;

@@ -64,7 +64,8 @@ impl Default for PlantParams {
             soc_b_start: 0.8,
             soc_cell_start: 0.9,
             soc_sc_start: 0.9,
-            v_cell_noise_std: 0.005,
+            // A BMS cell-voltage front end of the LTC681x class: about 1 mV.
+            v_cell_noise_std: 0.001,
             seed: 1,
             resistance_growth_per_hour: 0.0,
             capacity_fade_per_hour: 0.0,

@@ -272,7 +272,7 @@ fn noise_is_seeded_gaussian_and_drawn_once_per_step() {
         assert_eq!(oa.v_cell.to_bits(), ob.v_cell.to_bits());
         // Reading twice gives the same sample.
         assert_eq!(oa.v_cell.to_bits(), a.outputs(10.0, 0.0).v_cell.to_bits());
-        let e = (oa.v_cell - oa.v_cell_true) / 0.005;
+        let e = (oa.v_cell - oa.v_cell_true) / PlantParams::default().v_cell_noise_std;
         sum += e;
         sum2 += e * e;
     }

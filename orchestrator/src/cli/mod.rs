@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod info;
 pub mod mpc;
+pub mod run;
 mod simulate;
 
 #[derive(Parser, Debug)]
@@ -28,6 +29,10 @@ enum Command {
     Simulate(simulate::Args),
     /// One MPC decision from a JSON problem instance on stdin (`hess mpc solve`)
     Mpc(mpc::Args),
+    /// Run an experiment (SIC sequence, baseline, energy arms) from a TOML configuration
+    Run(run::RunArgs),
+    /// Regenerate the paper's results with the built-in `paper` preset and compare them
+    Reproduce(run::ReproduceArgs),
 }
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
@@ -38,6 +43,8 @@ pub fn main() -> ExitCode {
         Command::Info(args) => info::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Mpc(args) => mpc::run(args),
+        Command::Run(args) => run::run(&args),
+        Command::Reproduce(args) => run::reproduce(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

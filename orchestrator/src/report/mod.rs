@@ -1,4 +1,6 @@
 //! Results: figures (PNG), spectra, and the Markdown report comparing our numbers with the paper's.
 
+pub mod metrics;
 pub mod plot;
+pub mod reproduce;
 pub mod spectrum;

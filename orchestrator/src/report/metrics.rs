@@ -1,0 +1,153 @@
+//! Numbers of a run, computed from its samples: energies, solver statistics, identification
+//! errors over stated windows, and the injected line in the battery current.
+
+use serde::Serialize;
+
+use crate::runner::{ArmResult, Sample};
+
+use super::spectrum::amplitude_at_times;
+
+/// A time window `[from, to)` (s) with a name saying what it is.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Window {
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+impl Window {
+    pub fn contains(&self, t: f64) -> bool {
+        t >= self.from_s && t < self.to_s
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EnergySummary {
+    /// Internal energy drawn from both storages, `∫ v_OC i_b + v_SC i_SC dt` (kJ): the paper's
+    /// "energy consumption of the HESS".
+    pub internal_kj: f64,
+    pub battery_internal_kj: f64,
+    pub sc_internal_kj: f64,
+    pub delivered_kj: f64,
+    pub loss_kj: f64,
+    /// Demand energy the HESS did not follow (kJ, traction short and regeneration not absorbed).
+    pub unmet_kj: f64,
+    /// Net demand energy over the run (kJ).
+    pub demand_kj: f64,
+    pub soc_sc_start: f64,
+    pub soc_sc_end: f64,
+    pub soc_b_start: f64,
+    pub soc_b_end: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverSummary {
+    pub solves: usize,
+    pub median_solve_us: f64,
+    pub p99_solve_us: f64,
+    pub mean_iterations: f64,
+    pub not_solved: usize,
+    pub fallbacks: usize,
+}
+
+pub fn energy(r: &ArmResult) -> EnergySummary {
+    let (a, b) = (&r.initial_measurement, &r.final_measurement);
+    EnergySummary {
+        internal_kj: (b.e_b_internal - a.e_b_internal) + (b.e_sc_internal - a.e_sc_internal),
+        battery_internal_kj: b.e_b_internal - a.e_b_internal,
+        sc_internal_kj: b.e_sc_internal - a.e_sc_internal,
+        delivered_kj: b.e_delivered - a.e_delivered,
+        loss_kj: b.e_loss - a.e_loss,
+        unmet_kj: r.samples.iter().map(|s| s.unmet_kw * s.h).sum(),
+        demand_kj: r.samples.iter().map(|s| s.p_demand_kw * s.h).sum(),
+        soc_sc_start: a.soc_sc,
+        soc_sc_end: b.soc_sc,
+        soc_b_start: a.soc_b,
+        soc_b_end: b.soc_b,
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[k]
+}
+
+pub fn solver(r: &ArmResult) -> SolverSummary {
+    let mut times: Vec<f64> = r.samples.iter().map(|s| s.solve_time_us).collect();
+    times.sort_by(f64::total_cmp);
+    let n = r.samples.len().max(1) as f64;
+    SolverSummary {
+        solves: r.samples.len(),
+        median_solve_us: percentile(&times, 0.5),
+        p99_solve_us: percentile(&times, 0.99),
+        mean_iterations: r.samples.iter().map(|s| s.iterations as f64).sum::<f64>() / n,
+        not_solved: r
+            .samples
+            .iter()
+            .filter(|s| s.solver_status != "Solved" && s.solver_status != "AlmostSolved")
+            .count(),
+        fallbacks: r.samples.iter().filter(|s| !s.fallback.is_empty()).count(),
+    }
+}
+
+/// RMS of `estimate − truth` over the samples in `w` (NaN estimates skipped; NaN if none).
+pub fn rms_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f64)) -> f64 {
+    let errs: Vec<f64> = samples
+        .iter()
+        .filter(|s| w.contains(s.t))
+        .map(&f)
+        .filter(|(e, _)| e.is_finite())
+        .map(|(e, t)| e - t)
+        .collect();
+    if errs.is_empty() {
+        return f64::NAN;
+    }
+    (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt()
+}
+
+/// Error of the last estimate in `w`.
+pub fn final_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f64)) -> f64 {
+    samples
+        .iter()
+        .rev()
+        .find(|s| w.contains(s.t))
+        .map(f)
+        .map(|(e, t)| e - t)
+        .unwrap_or(f64::NAN)
+}
+
+/// Amplitude of the line at `f_hz` in the applied battery current over `w` (A), by lock-in on
+/// the samples at their own times, over the largest whole number of periods in the window.
+pub fn injected_amplitude(samples: &[Sample], w: Window, f_hz: f64) -> f64 {
+    let inside: Vec<&Sample> = samples.iter().filter(|s| w.contains(s.t)).collect();
+    let (Some(first), Some(last)) = (inside.first(), inside.last()) else {
+        return f64::NAN;
+    };
+    let periods = ((last.t + last.h - first.t) * f_hz).floor();
+    let end = if periods >= 1.0 {
+        first.t + periods / f_hz
+    } else {
+        f64::INFINITY
+    };
+    let (t, x): (Vec<f64>, Vec<f64>) = inside
+        .iter()
+        .filter(|s| s.t < end - 1e-9)
+        .map(|s| (s.t, s.i_b))
+        .unzip();
+    amplitude_at_times(&t, &x, f_hz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_a_sorted_list() {
+        let v: Vec<f64> = (1..=100).map(|k| k as f64).collect();
+        assert_eq!(percentile(&v, 0.5), 51.0);
+        assert_eq!(percentile(&v, 0.99), 99.0);
+        assert!(percentile(&[], 0.5).is_nan());
+    }
+}

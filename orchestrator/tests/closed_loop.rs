@@ -1,0 +1,341 @@
+//! The closed loop over the plant FMU on a shortened scenario (one Manhattan cycle, the SIC
+//! steps switched at 300 s and 700 s): the paper's qualitative claims, the fmpy replay of the
+//! applied inputs, determinism, and bad input. Needs the packaged plant FMU (`HESS_FMU`, built
+//! by the test command) and fmpy (`HESS_PYTHON`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use orchestrator::report::reproduce::{Summary, write_report};
+use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
+use orchestrator::runner::experiment::{arm_specs, run_arms, write_arm};
+use orchestrator::runner::{ArmResult, ArmSpec};
+
+fn plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../target/fmu/HessPlant.fmu"
+            ))
+        });
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
+        path.display()
+    );
+    path
+}
+
+fn python() -> PathBuf {
+    let p = std::env::var_os("HESS_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python"))
+        });
+    assert!(
+        p.is_file(),
+        "{} is missing: run tools/setup.sh or set HESS_PYTHON",
+        p.display()
+    );
+    p
+}
+
+fn short_config() -> RunConfig {
+    let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
+    cfg.plant.fmu = plant_fmu();
+    cfg.scenario.cycles = 1;
+    cfg.estimator.sequencer.switching = orchestrator::estimation::Switching::Durations {
+        step1_s: 300.0,
+        step2_s: 400.0,
+    };
+    cfg
+}
+
+struct Run {
+    cfg: RunConfig,
+    specs: Vec<ArmSpec>,
+    results: Vec<ArmResult>,
+    summary: Summary,
+    out: tempfile::TempDir,
+}
+
+/// One shortened experiment shared by the tests of this file.
+fn run() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let cfg = short_config();
+        let (demand, specs) = arm_specs(&cfg).unwrap();
+        let results = run_arms(&specs, true);
+        let out = tempfile::tempdir().unwrap();
+        for (s, r) in specs.iter().zip(&results) {
+            assert!(r.error.is_none(), "{}: {:?}", s.name, r.error);
+            write_arm(out.path(), s, r).unwrap();
+        }
+        let summary = write_report(out.path(), &cfg, &demand, &specs, &results).unwrap();
+        println!(
+            "{}",
+            std::fs::read_to_string(out.path().join("report.md")).unwrap()
+        );
+        Run {
+            cfg,
+            specs,
+            results,
+            summary,
+            out,
+        }
+    })
+}
+
+fn arm<'a>(r: &'a Run, name: &str) -> &'a ArmResult {
+    &r.results[r.specs.iter().position(|s| s.name == name).unwrap()]
+}
+
+#[test]
+fn injection_costs_a_small_positive_amount_of_energy() {
+    let s = &run().summary;
+    println!(
+        "extra losses from injection: 0.5 Hz {:.3} %, 0.05 Hz {:.3} %",
+        s.injection_cost_0p5hz_percent, s.injection_cost_0p05hz_percent
+    );
+    for cost in [
+        s.injection_cost_0p5hz_percent,
+        s.injection_cost_0p05hz_percent,
+    ] {
+        assert!(
+            cost > 0.0 && cost < 1.0,
+            "the injection's extra losses are {cost} % of the energy"
+        );
+    }
+}
+
+#[test]
+fn sequential_with_injection_identifies_r_s_and_soc_better_than_the_baseline() {
+    let s = &run().summary;
+    println!(
+        "R_s RMS: SIC {:.3} mΩ vs baseline {:.3} mΩ; SoC RMS (step-3 window): SIC {:.3} % vs baseline {:.3} %",
+        s.sic.rs_rms_mohm,
+        s.baseline.rs_rms_mohm,
+        100.0 * s.sic.soc_rms,
+        100.0 * s.baseline.soc_rms
+    );
+    assert!(s.sic.rs_rms_mohm < 0.5 * s.baseline.rs_rms_mohm);
+    assert!(s.sic.soc_rms < s.baseline.soc_rms);
+    // R_s within 2 % of the truth at the end of step 1.
+    assert!(
+        s.sic.rs_final_error_mohm.abs() < 2.0,
+        "{}",
+        s.sic.rs_final_error_mohm
+    );
+}
+
+#[test]
+fn the_injected_lines_are_in_the_battery_current() {
+    let s = &run().summary;
+    let sic = arm(run(), "sic");
+    let mean_i_ex = |from: f64, to: f64| {
+        let v: Vec<f64> = sic
+            .samples
+            .iter()
+            .filter(|x| x.t >= from && x.t < to)
+            .map(|x| x.i_ex)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (a1, a2) = (s.injected_amplitude_0p5hz_a, s.injected_amplitude_0p05hz_a);
+    let (m1, m2) = (
+        mean_i_ex(0.0, s.sic.window_rs.to_s),
+        mean_i_ex(s.sic.window_rc.from_s, s.sic.window_rc.to_s),
+    );
+    println!(
+        "0.5 Hz: {a1:.2} A (mean I_ex {m1:.2}); 0.05 Hz: {a2:.2} A (mean I_ex {m2:.2}); MPC− at 0.5 Hz: {:.3} A",
+        s.baseline_amplitude_0p5hz_a
+    );
+    assert!(a1 >= 0.9 * m1 && m2 > 0.0 && a2 >= 0.9 * m2);
+    assert!(s.baseline_amplitude_0p5hz_a < 0.2 * a1);
+}
+
+#[test]
+fn fmpy_replays_the_applied_inputs_to_the_same_outputs() {
+    let r = run();
+    for name in ["sic", "baseline"] {
+        let out = Command::new(python())
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../tools/replay_fmpy.py"
+            ))
+            .arg(r.out.path().join(name))
+            .args(["--fmu", plant_fmu().to_str().unwrap(), "--rtol", "1e-9"])
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        println!("{name}: {text}");
+        assert!(out.status.success(), "{name}: {text}");
+    }
+}
+
+#[test]
+fn the_report_figures_and_csvs_are_written() {
+    let r = run();
+    let out = r.out.path();
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("| HESS energy, MPC− (kJ, one cycle) | 9899.76 |"),
+        "{report}"
+    );
+    for (f, _) in orchestrator::report::reproduce::FIGURES {
+        let bytes = std::fs::read(out.join("figures").join(f)).unwrap();
+        assert!(bytes.len() > 10_000 && &bytes[1..4] == b"PNG", "{f}");
+    }
+    for s in &r.specs {
+        let csv = std::fs::read_to_string(out.join(&s.name).join("samples.csv")).unwrap();
+        assert!(csv.lines().count() > 1000, "{}", s.name);
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["arms"].as_array().unwrap().len(), r.specs.len());
+    assert_eq!(r.cfg.scenario.cycles, 1);
+}
+
+#[test]
+fn the_same_seed_gives_bit_identical_runs() {
+    let r = run();
+    let spec = r.specs.iter().find(|s| s.name == "sic").unwrap();
+    let again = orchestrator::runner::run_arm(spec, |_| {});
+    let first = arm(r, "sic");
+    assert_eq!(again.samples.len(), first.samples.len());
+    for (a, b) in again.samples.iter().zip(&first.samples) {
+        for (x, y) in [
+            (a.i_b, b.i_b),
+            (a.i_sc, b.i_sc),
+            (a.v_cell, b.v_cell),
+            (a.r_s_hat, b.r_s_hat),
+            (a.soc_hat, b.soc_hat),
+            (a.tau_hat, b.tau_hat),
+        ] {
+            assert_eq!(x.to_bits(), y.to_bits(), "t = {}", a.t);
+        }
+    }
+}
+
+fn hess(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+    )
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn bad_configs_and_cycles_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, text) = hess(&["run", "--config", "/no/such/config.toml", "--quiet"]);
+    assert!(
+        !ok && text.contains("cannot read config /no/such/config.toml"),
+        "{text}"
+    );
+    let bad = write(dir.path(), "bad.toml", "[scenario]\ncycles = \"three\"\n");
+    let (ok, text) = hess(&["run", "--config", bad.to_str().unwrap(), "--quiet"]);
+    assert!(
+        !ok && text.contains("bad.toml") && text.contains("cycles"),
+        "{text}"
+    );
+    let unknown = write(dir.path(), "unknown.toml", "[plant]\nsed = 3\n");
+    let (ok, text) = hess(&["run", "--config", unknown.to_str().unwrap(), "--quiet"]);
+    assert!(!ok && text.contains("sed"), "{text}");
+    let gap = write(
+        dir.path(),
+        "gap.csv",
+        "time_s,speed_mps\n0,0\n1,1\n2,2\n4,2\n",
+    );
+    let cfg = write(
+        dir.path(),
+        "gap.toml",
+        &format!(
+            "[scenario]\ncycle = \"{}\"\n[plant]\nfmu = \"{}\"\n",
+            gap.display(),
+            plant_fmu().display()
+        ),
+    );
+    let (ok, text) = hess(&[
+        "run",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && text.contains("line 5") && text.contains("gap"),
+        "{text}"
+    );
+    let back = write(dir.path(), "back.csv", "time_s,speed_mps\n0,0\n1,1\n1,2\n");
+    let cfg = write(
+        dir.path(),
+        "back.toml",
+        &format!(
+            "[scenario]\ncycle = \"{}\"\n[plant]\nfmu = \"{}\"\n",
+            back.display(),
+            plant_fmu().display()
+        ),
+    );
+    let (ok, text) = hess(&["run", "--config", cfg.to_str().unwrap(), "--quiet"]);
+    assert!(!ok && text.contains("does not increase"), "{text}");
+    let cfg = write(
+        dir.path(),
+        "nofmu.toml",
+        "[plant]\nfmu = \"/no/such/HessPlant.fmu\"\n",
+    );
+    let (ok, text) = hess(&["run", "--config", cfg.to_str().unwrap(), "--quiet"]);
+    assert!(!ok && text.contains("cargo xtask package-fmu"), "{text}");
+}
+
+#[test]
+fn an_fmu_failing_mid_run_stops_the_arm_and_keeps_what_was_computed() {
+    let dir = tempfile::tempdir().unwrap();
+    // The monitored cell starts nearly empty: after a few minutes the FMU refuses a step.
+    let cfg = write(
+        dir.path(),
+        "empty.toml",
+        &format!(
+            "[scenario]\ncycles = 1\n[plant]\nfmu = \"{}\"\n[plant.parameters]\nsoc_cell_start = 0.05\n",
+            plant_fmu().display()
+        ),
+    );
+    let out = dir.path().join("out");
+    let (ok, text) = hess(&[
+        "run",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && text.contains("stopped early") && text.contains("fmi2DoStep returned"),
+        "{text}"
+    );
+    let samples = std::fs::read_to_string(out.join("sic/samples.csv")).unwrap();
+    let rows = samples.lines().count() - 1;
+    assert!(rows > 10 && rows < 5445, "partial results: {rows} rows");
+    assert!(out.join("report.md").is_file());
+}
