@@ -134,27 +134,27 @@ fn sequential_with_injection_identifies_r_s_and_soc_better_than_the_baseline() {
 #[test]
 fn the_injected_lines_are_in_the_battery_current() {
     let s = &run().summary;
-    let sic = arm(run(), "sic");
-    let mean_i_ex = |from: f64, to: f64| {
-        let v: Vec<f64> = sic
-            .samples
-            .iter()
-            .filter(|x| x.t >= from && x.t < to)
-            .map(|x| x.i_ex)
-            .collect();
-        v.iter().sum::<f64>() / v.len() as f64
-    };
-    let (a1, a2) = (s.injected_amplitude_0p5hz_a, s.injected_amplitude_0p05hz_a);
-    let (m1, m2) = (
-        mean_i_ex(0.0, s.sic.window_rs.to_s),
-        mean_i_ex(s.sic.window_rc.from_s, s.sic.window_rc.to_s),
+    println!(
+        "0.5 Hz: |I_b| {:.2} A, without injection {:.2} A, line added {:.2} A for mean I_ex {:.2} A",
+        s.injected_amplitude_0p5hz_a,
+        s.reference_amplitude_0p5hz_a,
+        s.line_added_0p5hz_a,
+        s.mean_i_ex_0p5hz_a
     );
     println!(
-        "0.5 Hz: {a1:.2} A (mean I_ex {m1:.2}); 0.05 Hz: {a2:.2} A (mean I_ex {m2:.2}); MPC− at 0.5 Hz: {:.3} A",
-        s.baseline_amplitude_0p5hz_a
+        "0.05 Hz: |I_b| {:.2} A, without injection {:.2} A, line added {:.2} A for mean I_ex {:.2} A",
+        s.injected_amplitude_0p05hz_a,
+        s.reference_amplitude_0p05hz_a,
+        s.line_added_0p05hz_a,
+        s.mean_i_ex_0p05hz_a
     );
-    assert!(a1 >= 0.9 * m1 && m2 > 0.0 && a2 >= 0.9 * m2);
-    assert!(s.baseline_amplitude_0p5hz_a < 0.2 * a1);
+    assert!(
+        s.mean_i_ex_0p5hz_a >= 5.0 && s.mean_i_ex_0p05hz_a >= 5.0,
+        "I_ex within [5, 10] A"
+    );
+    assert!(s.line_added_0p5hz_a >= 0.9 * s.mean_i_ex_0p5hz_a);
+    assert!(s.line_added_0p05hz_a >= 0.9 * s.mean_i_ex_0p05hz_a);
+    assert!(s.reference_amplitude_0p5hz_a < 0.2 * s.injected_amplitude_0p5hz_a);
 }
 
 #[test]

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use crate::runner::{ArmResult, Sample};
 
-use super::spectrum::amplitude_at_times;
+use super::spectrum::complex_amplitude_at_times;
 
 /// A time window `[from, to)` (s) with a name saying what it is.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -118,12 +118,14 @@ pub fn final_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f
         .unwrap_or(f64::NAN)
 }
 
-/// Amplitude of the line at `f_hz` in the applied battery current over `w` (A), by lock-in on
-/// the samples at their own times, over the largest whole number of periods in the window.
-pub fn injected_amplitude(samples: &[Sample], w: Window, f_hz: f64) -> f64 {
+/// Complex amplitude `(2/N) Σ i_b(t_k) e^{−iωt_k}` of the applied battery current at `f_hz` over
+/// `w`, on the samples at their own (absolute) times and over the largest whole number of
+/// periods in the window. Its modulus is the line's amplitude (A); absolute time makes the phase
+/// comparable between arms, as the injected cosine uses absolute time too.
+pub fn line(samples: &[Sample], w: Window, f_hz: f64) -> (f64, f64) {
     let inside: Vec<&Sample> = samples.iter().filter(|s| w.contains(s.t)).collect();
     let (Some(first), Some(last)) = (inside.first(), inside.last()) else {
-        return f64::NAN;
+        return (f64::NAN, f64::NAN);
     };
     let periods = ((last.t + last.h - first.t) * f_hz).floor();
     let end = if periods >= 1.0 {
@@ -136,7 +138,31 @@ pub fn injected_amplitude(samples: &[Sample], w: Window, f_hz: f64) -> f64 {
         .filter(|s| s.t < end - 1e-9)
         .map(|s| (s.t, s.i_b))
         .unzip();
-    amplitude_at_times(&t, &x, f_hz)
+    complex_amplitude_at_times(&t, &x, f_hz)
+}
+
+/// Amplitude (A) of the line at `f_hz` in the battery current over `w`.
+pub fn injected_amplitude(samples: &[Sample], w: Window, f_hz: f64) -> f64 {
+    let (re, im) = line(samples, w, f_hz);
+    re.hypot(im)
+}
+
+/// Amplitude (A) of what an arm adds at `f_hz` over a reference arm that follows the same demand
+/// without injection: the bus cycle itself has content near 0.05 Hz, so the line's height alone
+/// does not show the injection; the difference of the complex amplitudes does.
+pub fn line_added(samples: &[Sample], reference: &[Sample], w: Window, f_hz: f64) -> f64 {
+    let (a, b) = (line(samples, w, f_hz), line(reference, w, f_hz));
+    (a.0 - b.0).hypot(a.1 - b.1)
+}
+
+/// Mean injection amplitude `I_ex` commanded over `w` (A).
+pub fn mean_i_ex(samples: &[Sample], w: Window) -> f64 {
+    let v: Vec<f64> = samples
+        .iter()
+        .filter(|s| w.contains(s.t))
+        .map(|s| s.i_ex)
+        .collect();
+    v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
 #[cfg(test)]

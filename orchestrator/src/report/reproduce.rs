@@ -46,7 +46,8 @@ pub struct Identification {
     pub window_rc: Window,
     pub window_soc: Window,
     pub rs_rms_mohm: f64,
-    pub rs_rms_after_convergence_mohm: f64,
+    /// Over the second half of the R_s window (after the convergence from the initial guess).
+    pub rs_rms_second_half_mohm: f64,
     pub rs_final_error_mohm: f64,
     pub rt_rms_mohm: f64,
     pub rt_final_error_mohm: f64,
@@ -73,10 +74,18 @@ pub struct Summary {
     pub sic: Identification,
     pub baseline: Identification,
     pub step_times: Option<crate::estimation::sequencer::StepTimes>,
+    /// Amplitude of the battery current at the injection frequencies in the SIC run's step
+    /// windows (A), of the same in a reference arm without injection over the same window
+    /// (`mpc-minus-0.2s` for 0.5 Hz, `baseline` for 0.05 Hz), the line the injection adds
+    /// (modulus of the difference of complex amplitudes), and the mean commanded `I_ex`.
     pub injected_amplitude_0p5hz_a: f64,
     pub injected_amplitude_0p05hz_a: f64,
-    pub baseline_amplitude_0p5hz_a: f64,
-    pub baseline_amplitude_0p05hz_a: f64,
+    pub reference_amplitude_0p5hz_a: f64,
+    pub reference_amplitude_0p05hz_a: f64,
+    pub line_added_0p5hz_a: f64,
+    pub line_added_0p05hz_a: f64,
+    pub mean_i_ex_0p5hz_a: f64,
+    pub mean_i_ex_0p05hz_a: f64,
 }
 
 fn arm<'a>(
@@ -91,20 +100,14 @@ fn arm<'a>(
     (&specs[k], &results[k])
 }
 
-fn identification(
-    samples: &[Sample],
-    w_rs: Window,
-    w_rc: Window,
-    w_soc: Window,
-    rs_converged: Option<f64>,
-) -> Identification {
+fn identification(samples: &[Sample], w_rs: Window, w_rc: Window, w_soc: Window) -> Identification {
     let rs = |s: &Sample| (s.r_s_hat, s.r_s_cell);
     let rt = |s: &Sample| (s.r_t_hat, s.r_t_cell);
     let tau = |s: &Sample| (s.tau_hat, s.tau_cell);
     let soc = |s: &Sample| (s.soc_hat, s.soc_cell);
     let q = |s: &Sample| (s.q_hat_ah, s.q_cell_ah);
-    let after = Window {
-        from_s: rs_converged.unwrap_or(w_rs.to_s),
+    let second_half = Window {
+        from_s: 0.5 * (w_rs.from_s + w_rs.to_s),
         to_s: w_rs.to_s,
     };
     let v_err = metrics::rms_error(samples, w_soc, |s| (s.voltage_error_v, 0.0));
@@ -113,7 +116,7 @@ fn identification(
         window_rc: w_rc,
         window_soc: w_soc,
         rs_rms_mohm: 1e3 * metrics::rms_error(samples, w_rs, rs),
-        rs_rms_after_convergence_mohm: 1e3 * metrics::rms_error(samples, after, rs),
+        rs_rms_second_half_mohm: 1e3 * metrics::rms_error(samples, second_half, rs),
         rs_final_error_mohm: 1e3 * metrics::final_error(samples, w_rs, rs),
         rt_rms_mohm: 1e3 * metrics::rms_error(samples, w_rc, rt),
         rt_final_error_mohm: 1e3 * metrics::final_error(samples, w_rc, rt),
@@ -152,6 +155,7 @@ pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> S
     let base = e("mpc-minus");
     let (_, sic) = arm(specs, results, "sic");
     let (_, baseline) = arm(specs, results, "baseline");
+    let (_, ref_0p5) = arm(specs, results, "mpc-minus-0.2s");
     let end = sic.samples.last().map_or(0.0, |s| s.t + s.h);
     let times = sic.step_times;
     let t2 = times.and_then(|t| t.step2_start).unwrap_or(end);
@@ -170,7 +174,6 @@ pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> S
             to_s: end,
         },
     );
-    let rs_conv = times.and_then(|t| t.step1_converged);
     Summary {
         config_name: cfg.name.clone(),
         energy_increase_0p5hz_percent: 100.0 * (e("mpc-plus-0.5hz") / base - 1.0),
@@ -178,20 +181,17 @@ pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> S
         injection_cost_0p5hz_percent: 100.0 * (loss("mpc-plus-0.5hz") - loss("mpc-minus-0.2s"))
             / e("mpc-minus-0.2s"),
         injection_cost_0p05hz_percent: 100.0 * (loss("mpc-plus-0.05hz") - loss("mpc-minus")) / base,
-        sic: identification(&sic.samples, w_rs, w_rc, w_soc, rs_conv),
-        baseline: identification(&baseline.samples, w_rs, w_rc, w_soc, None),
+        sic: identification(&sic.samples, w_rs, w_rc, w_soc),
+        baseline: identification(&baseline.samples, w_rs, w_rc, w_soc),
         step_times: times,
         injected_amplitude_0p5hz_a: metrics::injected_amplitude(&sic.samples, w_rs, 0.5),
         injected_amplitude_0p05hz_a: metrics::injected_amplitude(&sic.samples, w_rc, 0.05),
-        baseline_amplitude_0p5hz_a: metrics::injected_amplitude(
-            &arm(specs, results, "mpc-minus").1.samples,
-            Window {
-                from_s: 0.0,
-                to_s: f64::INFINITY,
-            },
-            0.5,
-        ),
-        baseline_amplitude_0p05hz_a: metrics::injected_amplitude(&baseline.samples, w_rc, 0.05),
+        reference_amplitude_0p5hz_a: metrics::injected_amplitude(&ref_0p5.samples, w_rs, 0.5),
+        reference_amplitude_0p05hz_a: metrics::injected_amplitude(&baseline.samples, w_rc, 0.05),
+        line_added_0p5hz_a: metrics::line_added(&sic.samples, &ref_0p5.samples, w_rs, 0.5),
+        line_added_0p05hz_a: metrics::line_added(&sic.samples, &baseline.samples, w_rc, 0.05),
+        mean_i_ex_0p5hz_a: metrics::mean_i_ex(&sic.samples, w_rs),
+        mean_i_ex_0p05hz_a: metrics::mean_i_ex(&sic.samples, w_rc),
         arms,
     }
 }
@@ -372,8 +372,11 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         "injected line in i_b at 0.5 Hz (A)",
         "present (Fig. 7b)".into(),
         format!(
-            "{:.2} (MPC− run: {:.3})",
-            s.injected_amplitude_0p5hz_a, s.baseline_amplitude_0p5hz_a
+            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
+            s.injected_amplitude_0p5hz_a,
+            s.reference_amplitude_0p5hz_a,
+            s.line_added_0p5hz_a,
+            s.mean_i_ex_0p5hz_a
         ),
         String::new(),
     );
@@ -382,8 +385,11 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         "injected line in i_b at 0.05 Hz (A)",
         "present (Fig. 7c)".into(),
         format!(
-            "{:.2} (MPC− run: {:.3})",
-            s.injected_amplitude_0p05hz_a, s.baseline_amplitude_0p05hz_a
+            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
+            s.injected_amplitude_0p05hz_a,
+            s.reference_amplitude_0p05hz_a,
+            s.line_added_0p05hz_a,
+            s.mean_i_ex_0p05hz_a
         ),
         String::new(),
     );
@@ -442,9 +448,9 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     );
     pair(
         &mut m,
-        "R_s RMS error after convergence",
-        s.sic.rs_rms_after_convergence_mohm,
-        s.baseline.rs_rms_after_convergence_mohm,
+        "R_s RMS error, second half of the window",
+        s.sic.rs_rms_second_half_mohm,
+        s.baseline.rs_rms_second_half_mohm,
         "mΩ",
     );
     pair(

@@ -20,8 +20,15 @@ pub fn amplitude_at(x: &[f64], dt: f64, f: f64) -> f64 {
 /// As [`amplitude_at`] for samples `x[k]` taken at arbitrary times `t[k]` (s): the lock-in of a
 /// record whose sample time changes (the SIC sequence switches from 0.2 s to 1 s).
 pub fn amplitude_at_times(t: &[f64], x: &[f64], f: f64) -> f64 {
+    let (re, im) = complex_amplitude_at_times(t, x, f);
+    re.hypot(im)
+}
+
+/// The complex amplitude `(2/N) Σ x_k e^{−i 2π f t_k}`: for `A cos(2π f t + φ)` over whole
+/// periods it is `A e^{iφ}`.
+pub fn complex_amplitude_at_times(t: &[f64], x: &[f64], f: f64) -> (f64, f64) {
     if x.is_empty() {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let w = std::f64::consts::TAU * f;
     let (mut re, mut im) = (0.0, 0.0);
@@ -30,7 +37,8 @@ pub fn amplitude_at_times(t: &[f64], x: &[f64], f: f64) -> f64 {
         re += v * c;
         im -= v * s;
     }
-    2.0 * (re * re + im * im).sqrt() / x.len() as f64
+    let n = x.len() as f64;
+    (2.0 * re / n, 2.0 * im / n)
 }
 
 /// Single-sided amplitude spectrum on the DFT bins up to `f_max` (Hz), mean removed.
