@@ -97,6 +97,11 @@ impl Injection {
 
 /// Clarabel settings exposed to the user (the rest stay at Clarabel's defaults, except that
 /// presolve is off so that data updates are always allowed, and verbose is off).
+///
+/// Iterative refinement is off by default: on 3000 random MPC+ instances it cut the median solve
+/// time to 0.66× (interleaved in one run, `cargo run --release --example mpc_settings`) with
+/// applied currents within 6e-5 A of the refined solve and no fallback; the IPOPT cross-check
+/// passes with it off.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
@@ -118,7 +123,7 @@ impl Default for SolverSettings {
             tol_feas: 1e-8,
             max_iter: 100,
             equilibrate: true,
-            iterative_refinement: true,
+            iterative_refinement: false,
             accept_almost_solved: true,
         }
     }
