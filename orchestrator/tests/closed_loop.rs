@@ -339,3 +339,38 @@ fn an_fmu_failing_mid_run_stops_the_arm_and_keeps_what_was_computed() {
     assert!(rows > 10 && rows < 5445, "partial results: {rows} rows");
     assert!(out.join("report.md").is_file());
 }
+
+#[test]
+fn convergence_switching_moves_on_when_the_estimate_has_converged() {
+    let mut cfg = short_config();
+    cfg.estimator.sequencer.switching = orchestrator::estimation::Switching::Convergence;
+    cfg.scenario.max_duration_s = Some(600.0);
+    let (_, specs) = arm_specs(&cfg).unwrap();
+    let sic = specs.iter().find(|s| s.name == "sic").unwrap();
+    let r = orchestrator::runner::run_arm(sic, |_| {});
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let times = r.step_times.unwrap();
+    let (converged, step2) = (times.step1_converged.unwrap(), times.step2_start.unwrap());
+    println!("step 1 converged at {converged:.1} s, step 2 started at {step2:.1} s");
+    assert!(
+        step2 < 300.0 && (step2 - converged).abs() < 1e-9,
+        "{times:?}"
+    );
+    // The supervisor follows: MPC+ 0.05 Hz runs from the next sample on.
+    let first_0p05 = r
+        .samples
+        .iter()
+        .find(|s| s.controller == "MPC+ 0.05 Hz")
+        .unwrap()
+        .t;
+    assert!(
+        first_0p05 > step2 && first_0p05 - step2 <= 0.2 + 1e-9,
+        "{first_0p05} vs {step2}"
+    );
+    let r_s = r.samples.iter().find(|s| s.t >= step2).unwrap();
+    assert!(
+        (r_s.r_s_hat / r_s.r_s_cell - 1.0).abs() < 0.02,
+        "R_s at the switch {}",
+        r_s.r_s_hat
+    );
+}
