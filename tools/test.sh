@@ -22,5 +22,8 @@ export HESS_FMU="$PWD/target/fmu/HessPlant.fmu"
 step "unit, integration and end-to-end tests (fmpy cross-checks included)"
 cargo test --workspace --release
 
+step "memory checks under valgrind (leaks over 1 000 FMU cycles, FMU-state deserialization)"
+tools/valgrind_check.sh
+
 echo
 echo "all checks passed"

@@ -197,8 +197,16 @@ const _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if c.is_null() || !registry().remove(&(c as usize)) {
-        return;
+    {
+        let mut instances = registry();
+        if c.is_null() || !instances.remove(&(c as usize)) {
+            return;
+        }
+        // With the last instance gone, give the table's memory back: an importer may dlclose
+        // the library next, and memory held by its statics would then be lost.
+        if instances.is_empty() {
+            instances.shrink_to_fit();
+        }
     }
     // SAFETY: it was in the registry, so it is our live Box; removing it first makes a second
     // free a no-op. FMU states are owned by the instance and dropped with it.

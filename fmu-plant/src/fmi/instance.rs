@@ -339,6 +339,15 @@ impl Instance {
                 format!("currentCommunicationPoint {current} does not match the FMU's time {t}"),
             );
         }
+        if !(current + h).is_finite() {
+            // Otherwise the clock would become inf: NaN outputs (drift uses t) and no next step.
+            return self.error(
+                F,
+                format!(
+                    "a step of {h} s from t = {current} ends beyond the largest representable time"
+                ),
+            );
+        }
         let [i_b, i_sc] = self.core.inputs;
         match self.core.plant.step(i_b, i_sc, h) {
             Ok(()) => {

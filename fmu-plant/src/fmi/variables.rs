@@ -406,8 +406,9 @@ pub fn integer(vr: ValueReference) -> Option<&'static Variable> {
 /// The GUID: a hash of the interface (names, value references, kinds, units, default values), so
 /// that it changes whenever the interface does and an FMU with stale metadata is refused.
 pub fn guid() -> &'static str {
-    static GUID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    GUID.get_or_init(|| {
+    // Stored inline (not as a heap String), so nothing is lost when the library is dlclosed.
+    static GUID: std::sync::OnceLock<[u8; 38]> = std::sync::OnceLock::new();
+    let bytes = GUID.get_or_init(|| {
         let defaults = PlantParams::default();
         let mut text = String::new();
         for v in VARIABLES {
@@ -434,5 +435,9 @@ pub fn guid() -> &'static str {
             &x[16..20],
             &x[20..32]
         )
-    })
+        .into_bytes()
+        .try_into()
+        .expect("a GUID is 38 ASCII characters")
+    });
+    std::str::from_utf8(bytes).expect("ASCII")
 }

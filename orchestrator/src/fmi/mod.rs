@@ -15,6 +15,22 @@
 //! `enter_initialization_mode` / `exit_initialization_mode` → per step `set_real(&input_vrs, ..)`,
 //! `do_step(t, h)`, `get_real(&output_vrs, ..)`, with value references looked up once by name
 //! ([`Instance::value_reference`]).
+//!
+//! # Untrusted FMUs: what is checked, and what cannot be
+//!
+//! Everything read from the file is checked before use: zip entry names (no `..`, absolute
+//! paths, drive letters, backslashes or links), declared and actually inflated sizes (capped, so a
+//! zip bomb is refused while extracting), the model description (parsed in time linear in its
+//! size and depth, every FMI 2.0 rule the importer relies on checked, `modelIdentifier` a C
+//! identifier so it cannot point outside the FMU, settable aliases refused), and every symbol of
+//! the binary (resolved up front). Each refusal is an error naming the file and the rule.
+//!
+//! The FMU's **native code** is another matter: once its binary is loaded, it runs in this process
+//! with this process's rights. A crash in it (segmentation fault, abort, stack overflow, a Rust
+//! panic unwinding out of an `extern "C"` function), an endless loop, memory corruption or a call
+//! to `exit` cannot be caught or recovered from in-process; it takes the importer down with it.
+//! Only a separate process (one per FMU, talking over a pipe, as some importers offer) would
+//! isolate it. Load only FMUs whose binaries you trust as much as any other program you run.
 
 pub mod archive;
 pub mod csv_format;

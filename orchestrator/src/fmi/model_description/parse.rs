@@ -12,6 +12,7 @@ use super::*;
 /// Parse and check `modelDescription.xml`.
 pub fn parse(xml: &str) -> Result<ModelDescription, ModelDescriptionError> {
     let mut reader = Reader::from_str(xml);
+    let mut lines = Lines::new(xml);
     let mut stack: Vec<String> = Vec::new();
     let mut builder = Builder::default();
     loop {
@@ -24,12 +25,12 @@ pub fn parse(xml: &str) -> Result<ModelDescription, ModelDescriptionError> {
             })?;
         match event {
             Event::Start(tag) => {
-                let element = Element::read(&tag, line_at(xml, start))?;
+                let element = Element::read(&tag, lines.at(start))?;
                 builder.open(&stack, &element)?;
                 stack.push(element.name);
             }
             Event::Empty(tag) => {
-                let element = Element::read(&tag, line_at(xml, start))?;
+                let element = Element::read(&tag, lines.at(start))?;
                 builder.open(&stack, &element)?;
                 builder.close(&stack, &element.name)?;
             }
@@ -48,6 +49,47 @@ pub fn parse(xml: &str) -> Result<ModelDescription, ModelDescriptionError> {
         });
     }
     builder.finish(line_at(xml, xml.len()))
+}
+
+/// The element path for matching; no element the builder reads lies deeper than 3, so a deeper
+/// path (vendor annotations, or hostile nesting) is not copied: copying it for every element made
+/// parsing quadratic in the depth.
+fn known_path(stack: &[String]) -> Vec<&str> {
+    if stack.len() > 3 {
+        return vec!["(deeper than any element the importer reads)"; 4];
+    }
+    stack.iter().map(String::as_str).collect()
+}
+
+/// Line numbers of increasing byte offsets, counted incrementally (counting from the start for
+/// every element made parsing quadratic in the file size).
+struct Lines<'a> {
+    xml: &'a str,
+    pos: usize,
+    line: usize,
+}
+
+impl<'a> Lines<'a> {
+    fn new(xml: &'a str) -> Self {
+        Self {
+            xml,
+            pos: 0,
+            line: 1,
+        }
+    }
+
+    fn at(&mut self, pos: usize) -> usize {
+        let end = pos.min(self.xml.len());
+        if end < self.pos {
+            return line_at(self.xml, end);
+        }
+        self.line += self.xml.as_bytes()[self.pos..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        self.pos = end;
+        self.line
+    }
 }
 
 /// 1-based line number of byte offset `pos`.
@@ -203,7 +245,7 @@ impl Builder {
     }
 
     fn open(&mut self, stack: &[String], el: &Element) -> Result<(), ModelDescriptionError> {
-        let path: Vec<&str> = stack.iter().map(String::as_str).collect();
+        let path = known_path(stack);
         match (path.as_slice(), el.name.as_str()) {
             ([], _) => self.root(el)?,
             (["fmiModelDescription"], "CoSimulation") => {
@@ -332,7 +374,7 @@ impl Builder {
     }
 
     fn close(&mut self, stack: &[String], name: &str) -> Result<(), ModelDescriptionError> {
-        let path: Vec<&str> = stack.iter().map(String::as_str).collect();
+        let path = known_path(stack);
         match (path.as_slice(), name) {
             (["fmiModelDescription", "ModelVariables"], "ScalarVariable") => {
                 if let Some(pending) = self.variable.take() {
@@ -431,8 +473,24 @@ impl Builder {
 }
 
 fn co_simulation(el: &Element) -> Result<CoSimulation, ModelDescriptionError> {
+    let model_identifier = el.required("modelIdentifier")?;
+    // It names the binary (`binaries/linux64/<modelIdentifier>.so`): anything but a C identifier
+    // (FMI 2.0 §2.2.1) could point outside the FMU, e.g. "../../../tmp/x".
+    let mut chars = model_identifier.chars();
+    let c_identifier = chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !c_identifier {
+        return Err(ModelDescriptionError::rule(
+            el.line,
+            format!(
+                "CoSimulation modelIdentifier={model_identifier:?} is not a C identifier (FMI 2.0 §2.2.1); it names the binary, so it must not contain a path"
+            ),
+        ));
+    }
     Ok(CoSimulation {
-        model_identifier: el.required("modelIdentifier")?,
+        model_identifier,
         needs_execution_tool: el.boolean("needsExecutionTool", false)?,
         can_handle_variable_communication_step_size: el
             .boolean("canHandleVariableCommunicationStepSize", false)?,

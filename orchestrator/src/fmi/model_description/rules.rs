@@ -278,6 +278,36 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
         }
     }
 
+    // Variables of one base type sharing a value reference are aliases of one value; an alias
+    // set can hold at most one input or parameter (FMI 2.0 §2.2.7), or setting one would
+    // silently overwrite the other.
+    let mut settable: HashMap<(&str, u32), &ScalarVariable> = HashMap::new();
+    for v in &md.variables {
+        if !matches!(v.causality, Causality::Input | Causality::Parameter) {
+            continue;
+        }
+        let base = match v.value_type {
+            ValueType::Real => "Real",
+            ValueType::Integer | ValueType::Enumeration => "Integer",
+            ValueType::Boolean => "Boolean",
+            ValueType::String => "String",
+        };
+        if let Some(first) = settable.insert((base, v.value_reference), v) {
+            return Err(ModelDescriptionError::rule(
+                v.line,
+                format!(
+                    "duplicate value reference {vr}: \"{}\" ({}) and \"{}\" on line {} ({}) are both {base} and settable; an alias set may hold at most one input or parameter (FMI 2.0 §2.2.7)",
+                    v.name,
+                    v.causality,
+                    first.name,
+                    first.line,
+                    first.causality,
+                    vr = v.value_reference,
+                ),
+            ));
+        }
+    }
+
     let structure = &md.model_structure;
     for (list, unknowns) in [
         ("Outputs", &structure.outputs),
