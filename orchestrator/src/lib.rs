@@ -9,6 +9,7 @@
 //! | [`report`] | figures, spectra and the Markdown report |
 //! | [`runner`] | the closed loop over the plant FMU (MPC + estimator + supervisor) |
 //! | [`scenario`] | drive cycles and the vehicle model that turn them into power demand |
+//! | [`sweep`] | the trade-off study over I_ex, noise and seeds, sharded and merged |
 //! | [`cli`] | the `hess` command line |
 
 pub mod cli;
@@ -18,3 +19,4 @@ pub mod fmi;
 pub mod report;
 pub mod runner;
 pub mod scenario;
+pub mod sweep;

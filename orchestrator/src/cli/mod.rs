@@ -9,6 +9,7 @@ mod info;
 pub mod mpc;
 pub mod run;
 mod simulate;
+mod sweep;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -33,6 +34,8 @@ enum Command {
     Run(run::RunArgs),
     /// Regenerate the paper's results with the built-in `paper` preset and compare them
     Reproduce(run::ReproduceArgs),
+    /// The trade-off study over I_ex, noise and seeds (`hess sweep merge` joins shards)
+    Sweep(sweep::Args),
 }
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
@@ -45,6 +48,7 @@ pub fn main() -> ExitCode {
         Command::Mpc(args) => mpc::run(args),
         Command::Run(args) => run::run(&args),
         Command::Reproduce(args) => run::reproduce(&args),
+        Command::Sweep(args) => sweep::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,255 @@
+//! `hess sweep` end to end on a small grid (I_ex ∈ {1, 4, 8} A, 100 % noise, 2 seeds, 250 s):
+//! shards merged give the single run's files byte for byte, 1 and 2 threads give the same
+//! files, the R_s RMS error falls and the energy loss rises with I_ex, and merge refuses bad
+//! partial sets. Needs the packaged plant FMU (`HESS_FMU`, built by the test command).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+const OUTPUTS: [&str; 7] = [
+    "sweep.csv",
+    "sweep_summary.csv",
+    "sweep.json",
+    "sweep.md",
+    "sweep_tradeoff.png",
+    "sweep_tradeoff_by_noise.png",
+    "sweep_vs_i_ex.png",
+];
+
+fn plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../target/fmu/HessPlant.fmu"
+            ))
+        });
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
+        path.display()
+    );
+    path
+}
+
+fn hess(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(args)
+        .output()
+        .expect("hess runs")
+}
+
+fn hess_ok(args: &[&str]) -> Output {
+    let out = hess(args);
+    assert!(
+        out.status.success(),
+        "hess {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn hess_err(args: &[&str]) -> String {
+    let out = hess(args);
+    assert!(!out.status.success(), "hess {args:?} should fail");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 path")
+}
+
+struct Fixture {
+    _dir: tempfile::TempDir,
+    config: PathBuf,
+    one_thread: PathBuf,
+    two_threads: PathBuf,
+    parts: PathBuf,
+    merged: PathBuf,
+}
+
+fn part(f: &Fixture, k: usize) -> PathBuf {
+    f.parts.join(format!("sweep.part-{k}-of-2.json"))
+}
+
+/// The small grid, run whole on 1 and on 2 threads, and as two shards merged.
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let fmu = plant_fmu();
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("small.toml");
+        let base = concat!(env!("CARGO_MANIFEST_DIR"), "/../presets/paper.toml");
+        std::fs::write(
+            &config,
+            format!(
+                "base = {base:?}\ni_ex_a = [1.0, 4.0, 8.0]\nnoise_levels = [1.0]\nseeds = 2\n\
+                 duration_s = 250.0\n"
+            ),
+        )
+        .unwrap();
+        let f = Fixture {
+            one_thread: dir.path().join("one"),
+            two_threads: dir.path().join("two"),
+            parts: dir.path().join("parts"),
+            merged: dir.path().join("merged"),
+            config,
+            _dir: dir,
+        };
+        let common = [
+            "sweep",
+            "--config",
+            s(&f.config),
+            "--fmu",
+            s(&fmu),
+            "--quiet",
+        ];
+        let run = |extra: &[&str]| hess_ok(&[&common[..], extra].concat());
+        run(&["--threads", "1", "--out", s(&f.one_thread)]);
+        run(&["--threads", "2", "--out", s(&f.two_threads)]);
+        run(&["--threads", "1", "--shard", "1/2", "--out", s(&f.parts)]);
+        run(&["--threads", "2", "--shard", "2/2", "--out", s(&f.parts)]);
+        hess_ok(&[
+            "sweep",
+            "merge",
+            s(&part(&f, 2)),
+            s(&part(&f, 1)),
+            "--out",
+            s(&f.merged),
+        ]);
+        f
+    })
+}
+
+fn assert_same_files(a: &Path, b: &Path, names: &[&str]) {
+    for name in names {
+        let (x, y) = (
+            std::fs::read(a.join(name)).unwrap(),
+            std::fs::read(b.join(name)).unwrap(),
+        );
+        assert!(
+            x == y,
+            "{name} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn merged_shards_equal_the_single_run_byte_for_byte() {
+    let f = fixture();
+    assert_same_files(&f.one_thread, &f.merged, &OUTPUTS);
+    // The shards really split the grid.
+    let rows = |k| {
+        let text = std::fs::read_to_string(part(f, k)).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["rows_csv"].as_str().unwrap().lines().count() - 1
+    };
+    assert_eq!((rows(1), rows(2)), (4, 4));
+}
+
+#[test]
+fn one_and_two_threads_give_identical_files() {
+    let f = fixture();
+    assert_same_files(
+        &f.one_thread,
+        &f.two_threads,
+        &[&OUTPUTS[..], &["sweep.part-1-of-1.json"]].concat(),
+    );
+}
+
+#[derive(serde::Deserialize)]
+struct SummaryRow {
+    kind: String,
+    i_ex_a: f64,
+    runs: usize,
+    failed: usize,
+    r_s_rms_mohm_mean: f64,
+    loss_kj_mean: f64,
+}
+
+#[test]
+fn error_falls_and_loss_rises_with_the_amplitude() {
+    let f = fixture();
+    let mut r = csv::Reader::from_path(f.one_thread.join("sweep_summary.csv")).unwrap();
+    let rows: Vec<SummaryRow> = r.deserialize().map(Result::unwrap).collect();
+    assert!(rows.iter().all(|p| p.runs == 2 && p.failed == 0));
+    let minus = rows.iter().find(|p| p.kind == "mpc_minus").unwrap();
+    let plus: Vec<&SummaryRow> = rows.iter().filter(|p| p.kind == "mpc_plus").collect();
+    assert_eq!(
+        plus.iter().map(|p| p.i_ex_a).collect::<Vec<_>>(),
+        [1.0, 4.0, 8.0]
+    );
+    for w in plus.windows(2) {
+        assert!(
+            w[1].r_s_rms_mohm_mean < w[0].r_s_rms_mohm_mean,
+            "R_s RMS error should fall: {} A {} mΩ → {} A {} mΩ",
+            w[0].i_ex_a,
+            w[0].r_s_rms_mohm_mean,
+            w[1].i_ex_a,
+            w[1].r_s_rms_mohm_mean
+        );
+        assert!(
+            w[1].loss_kj_mean > w[0].loss_kj_mean,
+            "loss should rise: {} A {} kJ → {} A {} kJ",
+            w[0].i_ex_a,
+            w[0].loss_kj_mean,
+            w[1].i_ex_a,
+            w[1].loss_kj_mean
+        );
+    }
+    // Even 1 A identifies R_s better than MPC− with the multi-scale EKF (the paper's point).
+    assert!(plus[0].r_s_rms_mohm_mean < minus.r_s_rms_mohm_mean);
+    let md = std::fs::read_to_string(f.one_thread.join("sweep.md")).unwrap();
+    assert!(
+        md.contains("### Knee") && md.contains("MPC− (multi-scale EKF)"),
+        "{md}"
+    );
+}
+
+#[test]
+fn merge_refuses_missing_duplicate_and_foreign_parts() {
+    let f = fixture();
+    let out = f.merged.with_file_name("refused");
+    let (p1, p2) = (part(f, 1), part(f, 2));
+    let e = hess_err(&["sweep", "merge", s(&p1), "--out", s(&out)]);
+    assert!(e.contains("4 of 8 runs missing"), "{e}");
+    let e = hess_err(&["sweep", "merge", s(&p1), s(&p2), s(&p1), "--out", s(&out)]);
+    assert!(e.contains("is in both"), "{e}");
+    // A shard of another sweep (here: the hash of another configuration).
+    let text = std::fs::read_to_string(&p2).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let hash = v["config_hash"].as_str().unwrap();
+    let foreign = f.parts.join("foreign.json");
+    std::fs::write(&foreign, text.replace(hash, "fnv1a64:0000000000000000")).unwrap();
+    let e = hess_err(&["sweep", "merge", s(&p1), s(&foreign), "--out", s(&out)]);
+    assert!(e.contains("different sweeps"), "{e}");
+    let e = hess_err(&["sweep", "merge", s(&f.config), "--out", s(&out)]);
+    assert!(e.contains("not a sweep partial result file"), "{e}");
+    assert!(!out.join("sweep.csv").exists());
+}
+
+#[test]
+fn bad_input_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("bad.toml");
+    std::fs::write(&config, "i_ex_a = [2.0, 1.0]\n").unwrap();
+    let e = hess_err(&["sweep", "--config", s(&config), "--quiet"]);
+    assert!(e.contains("i_ex_a[1]") && e.contains("bad.toml"), "{e}");
+    std::fs::write(&config, "i_ex_a = [1.0]\n").unwrap();
+    let e = hess_err(&[
+        "sweep",
+        "--config",
+        s(&config),
+        "--fmu",
+        "/nonexistent/HessPlant.fmu",
+    ]);
+    assert!(e.contains("cargo xtask package-fmu"), "{e}");
+    let e = hess_err(&["sweep", "--config", s(&config), "--shard", "3/2"]);
+    assert!(e.contains("--shard"), "{e}");
+    let e = hess_err(&["sweep", "--config", s(&config), "--threads", "0"]);
+    assert!(e.contains("--threads"), "{e}");
+}
