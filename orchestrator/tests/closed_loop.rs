@@ -374,3 +374,26 @@ fn convergence_switching_moves_on_when_the_estimate_has_converged() {
         r_s.r_s_hat
     );
 }
+
+#[test]
+fn the_consistent_pack_preset_runs_and_keeps_the_cell_and_pack_soc_together() {
+    let mut cfg = RunConfig::from_toml(
+        "consistent-pack.toml",
+        orchestrator::runner::config::CONSISTENT_PACK_PRESET,
+    )
+    .unwrap();
+    cfg.plant.fmu = plant_fmu();
+    cfg.scenario.max_duration_s = Some(400.0);
+    let (_, specs) = arm_specs(&cfg).unwrap();
+    let baseline = specs.iter().find(|s| s.name == "baseline").unwrap();
+    let r = orchestrator::runner::run_arm(baseline, |_| {});
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let (a, b) = (&r.initial_measurement, &r.final_measurement);
+    let (d_pack, d_cell) = (a.soc_b - b.soc_b, a.soc_cell - b.soc_cell);
+    println!("SoC drop over 400 s: pack {d_pack:.5}, cell {d_cell:.5}");
+    // 1/n_p of the pack current into a cell of capacity Q_pack/n_p: the same SoC drop.
+    assert!(
+        d_pack > 0.0 && (d_cell / d_pack - 1.0).abs() < 1e-3,
+        "pack {d_pack} cell {d_cell}"
+    );
+}
