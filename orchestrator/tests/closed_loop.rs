@@ -3,6 +3,9 @@
 //! applied inputs, determinism, and bad input. Needs the packaged plant FMU (`HESS_FMU`, built
 //! by the test command) and fmpy (`HESS_PYTHON`).
 
+#[path = "fixtures/support.rs"]
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -12,40 +15,9 @@ use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
 use orchestrator::runner::experiment::{arm_specs, run_arms, write_arm};
 use orchestrator::runner::{ArmResult, ArmSpec};
 
-fn plant_fmu() -> PathBuf {
-    let path = std::env::var_os("HESS_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../target/fmu/HessPlant.fmu"
-            ))
-        });
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
-        path.display()
-    );
-    path
-}
-
-fn python() -> PathBuf {
-    let p = std::env::var_os("HESS_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python"))
-        });
-    assert!(
-        p.is_file(),
-        "{} is missing: run tools/setup.sh or set HESS_PYTHON",
-        p.display()
-    );
-    p
-}
-
 fn short_config() -> RunConfig {
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
-    cfg.plant.fmu = plant_fmu();
+    cfg.plant.fmu = support::plant_fmu();
     cfg.scenario.cycles = 1;
     cfg.estimator.sequencer.switching = orchestrator::estimation::Switching::Durations {
         step1_s: 300.0,
@@ -161,13 +133,18 @@ fn the_injected_lines_are_in_the_battery_current() {
 fn fmpy_replays_the_applied_inputs_to_the_same_outputs() {
     let r = run();
     for name in ["sic", "baseline"] {
-        let out = Command::new(python())
+        let out = Command::new(support::python())
             .arg(concat!(
                 env!("CARGO_MANIFEST_DIR"),
                 "/../tools/replay_fmpy.py"
             ))
             .arg(r.out.path().join(name))
-            .args(["--fmu", plant_fmu().to_str().unwrap(), "--rtol", "1e-9"])
+            .args([
+                "--fmu",
+                support::plant_fmu().to_str().unwrap(),
+                "--rtol",
+                "1e-9",
+            ])
             .output()
             .unwrap();
         let text = format!(
@@ -273,7 +250,7 @@ fn bad_configs_and_cycles_are_clear_errors() {
         &format!(
             "[scenario]\ncycle = \"{}\"\n[plant]\nfmu = \"{}\"\n",
             gap.display(),
-            plant_fmu().display()
+            support::plant_fmu().display()
         ),
     );
     let (ok, text) = hess(&[
@@ -295,7 +272,7 @@ fn bad_configs_and_cycles_are_clear_errors() {
         &format!(
             "[scenario]\ncycle = \"{}\"\n[plant]\nfmu = \"{}\"\n",
             back.display(),
-            plant_fmu().display()
+            support::plant_fmu().display()
         ),
     );
     let (ok, text) = hess(&["run", "--config", cfg.to_str().unwrap(), "--quiet"]);
@@ -318,7 +295,7 @@ fn an_fmu_failing_mid_run_stops_the_arm_and_keeps_what_was_computed() {
         "empty.toml",
         &format!(
             "[scenario]\ncycles = 1\n[plant]\nfmu = \"{}\"\n[plant.parameters]\nsoc_cell_start = 0.05\n",
-            plant_fmu().display()
+            support::plant_fmu().display()
         ),
     );
     let out = dir.path().join("out");
@@ -382,7 +359,7 @@ fn the_consistent_pack_preset_runs_and_keeps_the_cell_and_pack_soc_together() {
         orchestrator::runner::config::CONSISTENT_PACK_PRESET,
     )
     .unwrap();
-    cfg.plant.fmu = plant_fmu();
+    cfg.plant.fmu = support::plant_fmu();
     cfg.scenario.max_duration_s = Some(400.0);
     let (_, specs) = arm_specs(&cfg).unwrap();
     let baseline = specs.iter().find(|s| s.name == "baseline").unwrap();

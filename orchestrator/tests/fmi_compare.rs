@@ -208,17 +208,6 @@ fn c_fixture_info_matches_fmpy_info() {
 }
 
 /// The plant FMU (`cargo xtask package-fmu`, or `HESS_FMU`).
-fn plant_fmu() -> PathBuf {
-    let path = std::env::var_os("HESS_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace_root().join("target/fmu/HessPlant.fmu"));
-    assert!(
-        path.is_file(),
-        "plant FMU {} is missing: build it with `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
-        path.display()
-    );
-    path
-}
 
 #[test]
 fn plant_fmu_battery_current_inputs_match_fmpy() {

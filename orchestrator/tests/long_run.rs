@@ -15,7 +15,8 @@
 //! controller having to refuse demand for it. The monitored cell (driven by 0.08 × the pack
 //! current) gets 0.08 × 3000 = 240 Ah, or it would be empty after four cycles.
 
-use std::path::PathBuf;
+#[path = "fixtures/support.rs"]
+mod support;
 
 use hess_plant::physics::{OcvCurve, PlantParams};
 use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
@@ -24,23 +25,6 @@ use orchestrator::runner::run_arm;
 
 const CYCLES: usize = 100;
 const Q_PACK_AH: f64 = 3000.0;
-
-fn plant_fmu() -> PathBuf {
-    let path = std::env::var_os("HESS_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../target/fmu/HessPlant.fmu"
-            ))
-        });
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
-        path.display()
-    );
-    path
-}
 
 /// Antiderivative of the corrected OCV `K0 − K1/z − K2 z − K3 ln z + K4 ln(1 − z)`.
 fn ocv_antiderivative(o: &OcvCurve, z: f64) -> f64 {
@@ -52,7 +36,7 @@ fn ocv_antiderivative(o: &OcvCurve, z: f64) -> f64 {
 #[test]
 fn a_hundred_cycles_without_nan_bound_violations_or_energy_drift() {
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
-    cfg.plant.fmu = plant_fmu();
+    cfg.plant.fmu = support::plant_fmu();
     cfg.scenario.cycles = CYCLES;
     cfg.plant.parameters.insert("q_b_pack".into(), Q_PACK_AH);
     // The monitored cell carries 0.08 × the pack current: with the Table II 2.44 Ah it would be

@@ -3,6 +3,9 @@
 //! files, the R_s RMS error falls and the energy loss rises with I_ex, and merge refuses bad
 //! partial sets. Needs the packaged plant FMU (`HESS_FMU`, built by the test command).
 
+#[path = "fixtures/support.rs"]
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -16,23 +19,6 @@ const OUTPUTS: [&str; 7] = [
     "sweep_tradeoff_by_noise.png",
     "sweep_vs_i_ex.png",
 ];
-
-fn plant_fmu() -> PathBuf {
-    let path = std::env::var_os("HESS_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../target/fmu/HessPlant.fmu"
-            ))
-        });
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask package-fmu` (tools/test.sh does) or set HESS_FMU",
-        path.display()
-    );
-    path
-}
 
 fn hess(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hess"))
@@ -78,7 +64,7 @@ fn part(f: &Fixture, k: usize) -> PathBuf {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let fmu = plant_fmu();
+        let fmu = support::plant_fmu();
         let dir = tempfile::tempdir().unwrap();
         let config = dir.path().join("small.toml");
         let base = concat!(env!("CARGO_MANIFEST_DIR"), "/../presets/paper.toml");
