@@ -640,11 +640,13 @@ fn identification_figure(path: &Path, title: &str, r: &ArmResult) -> Result<(), 
                     Series::reference("truth", pts(s, |x| 100.0 * x.soc_cell)),
                 ],
             ),
+            // Clipped at twice the truth: the first step-3 updates can touch the 1/Q bound (Q = 20 Ah)
+            // for a sample, which would otherwise flatten the whole panel.
             Panel::new(
                 "(d) capacity",
                 "Q (Ah)",
                 vec![
-                    Series::line("estimate", pts(s, |x| x.q_hat_ah)),
+                    Series::line("estimate", pts(s, |x| x.q_hat_ah.min(2.0 * x.q_cell_ah))),
                     Series::reference("truth", pts(s, |x| x.q_cell_ah)),
                 ],
             ),
