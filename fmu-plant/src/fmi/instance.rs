@@ -202,14 +202,8 @@ impl Instance {
             match var.access {
                 Access::RealInput(i) => inputs[i] = value,
                 Access::RealParameter { set, .. } => {
-                    if self.core.mode == StepComplete {
-                        return self.error(
-                            F,
-                            format!(
-                                "{} is a fixed parameter: set it before fmi2ExitInitializationMode",
-                                var.name
-                            ),
-                        );
+                    if let Some(refused) = self.refuse_fixed_parameter(F, var.name) {
+                        return refused;
                     }
                     set(&mut params, value);
                     params_changed = true;
@@ -237,14 +231,8 @@ impl Instance {
             let Access::IntegerParameter { set, .. } = var.access else {
                 unreachable!("integer() returns integer parameters")
             };
-            if self.core.mode == StepComplete {
-                return self.error(
-                    F,
-                    format!(
-                        "{} is a fixed parameter: set it before fmi2ExitInitializationMode",
-                        var.name
-                    ),
-                );
+            if let Some(refused) = self.refuse_fixed_parameter(F, var.name) {
+                return refused;
             }
             set(&mut params, value);
         }
@@ -254,6 +242,16 @@ impl Instance {
             return status;
         }
         Status::Ok
+    }
+
+    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
+    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+        (self.core.mode == StepComplete).then(|| {
+            self.error(
+                function,
+                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
+            )
+        })
     }
 
     /// Rebuild the plant from new parameters (before the first step, so nothing is lost).
