@@ -9,7 +9,8 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::Criterion;
-use orchestrator::control::{Controller, ControllerInput, Mpc, MpcParams};
+use orchestrator::control::{Controller, ControllerInput, Decision, Mpc, MpcParams, SolvePath};
+use orchestrator::scenario::{DemandProfile, DriveCycle, Vehicle};
 
 /// Fixed-seed random states and demands.
 fn inputs(count: usize) -> Vec<ControllerInput> {
@@ -152,6 +153,97 @@ fn ipopt_ratio(name: &str, p: &MpcParams, cases: &[ControllerInput], clarabel_me
     );
 }
 
+/// Inputs of a closed-loop-like run: the Manhattan bus cycle's demand, the state moved by the
+/// commands of `lead` with the MPC's own model (no plant, no estimator: this isolates the solver).
+struct Sequence {
+    soc_b: f64,
+    e_sc_kj: f64,
+}
+
+impl Sequence {
+    fn input(&self, t: f64, demand: &DemandProfile, c_sc: f64) -> ControllerInput {
+        ControllerInput {
+            t,
+            p_demand_kw: demand.at(t),
+            soc_b: self.soc_b,
+            v_sc: (2000.0 * self.e_sc_kj / c_sc).sqrt(),
+            r_s_hat: 0.064,
+        }
+    }
+    fn apply(&mut self, p: &MpcParams, inp: &ControllerInput, d: &Decision) {
+        self.soc_b -= p.ts * d.command.i_b_applied / (3600.0 * p.limits.q_b_ah);
+        self.e_sc_kj -= p.ts * inp.v_sc * d.command.i_sc / 1000.0;
+    }
+}
+
+/// Per-step solve time over a drive cycle, warm path on vs off, interleaved on the same inputs.
+fn sequence_report() {
+    let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
+    let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
+    println!(
+        "\nManhattan cycle ({:.0} s), per-step solve time, warm active set on vs off (same inputs)",
+        demand.duration()
+    );
+    println!(
+        "{:<14} {:>6} {:>9} {:>11} {:>9} {:>11} {:>9} {:>8} {:>10}",
+        "config",
+        "steps",
+        "warm hit",
+        "median µs",
+        "p99 µs",
+        "cold med µs",
+        "cold p99",
+        "ratio",
+        "max ΔA"
+    );
+    for (name, p) in [
+        ("MPC-", MpcParams::mpc_minus()),
+        ("MPC+0.5Hz", MpcParams::mpc_plus_0p5hz()),
+        ("MPC+0.05Hz", MpcParams::mpc_plus_0p05hz()),
+    ] {
+        let mut warm = Mpc::new(p.clone()).expect("preset");
+        let mut cold_p = p.clone();
+        cold_p.solver.warm_active_set = false;
+        let mut cold = Mpc::new(cold_p).expect("preset");
+        let mut state = Sequence {
+            soc_b: 0.6,
+            e_sc_kj: p.limits.c_sc * (0.9 * p.limits.v_sc_max).powi(2) / 2000.0,
+        };
+        let steps = (demand.duration() / p.ts) as usize;
+        let (mut tw, mut tc, mut hits, mut max_diff) = (Vec::new(), Vec::new(), 0, 0.0f64);
+        for k in 0..steps {
+            let inp = state.input(k as f64 * p.ts, &demand, p.limits.c_sc);
+            let (a, b) = if k % 2 == 0 {
+                let a = warm.step(&inp).expect("valid input");
+                (a, cold.step(&inp).expect("valid input"))
+            } else {
+                let b = cold.step(&inp).expect("valid input");
+                (warm.step(&inp).expect("valid input"), b)
+            };
+            hits += usize::from(a.diagnostics.path == SolvePath::WarmActiveSet);
+            tw.push(a.diagnostics.solve_time_us);
+            tc.push(b.diagnostics.solve_time_us);
+            max_diff = max_diff
+                .max((a.command.i_b_applied - b.command.i_b_applied).abs())
+                .max((a.command.i_sc - b.command.i_sc).abs());
+            state.apply(&p, &inp, &a);
+        }
+        tw.sort_by(f64::total_cmp);
+        tc.sort_by(f64::total_cmp);
+        println!(
+            "{name:<14} {steps:>6} {:>8.1}% {:>11.1} {:>9.1} {:>11.1} {:>9.1} {:>8.2} {:>10.1e}",
+            100.0 * hits as f64 / steps as f64,
+            percentile(&tw, 0.5),
+            percentile(&tw, 0.99),
+            percentile(&tc, 0.5),
+            percentile(&tc, 0.99),
+            percentile(&tw, 0.5) / percentile(&tc, 0.5),
+            max_diff
+        );
+    }
+    println!();
+}
+
 fn criterion_benches(c: &mut Criterion) {
     let cases = inputs(64);
     for (name, p) in configs() {
@@ -167,6 +259,7 @@ fn criterion_benches(c: &mut Criterion) {
 }
 
 fn main() {
+    sequence_report();
     percentile_report();
     let mut c = Criterion::default().configure_from_args();
     criterion_benches(&mut c);

@@ -1,18 +1,56 @@
-//! Interleaved timing of Clarabel's iterative refinement on the same MPC+ instances: prints the
-//! median / p99 solve times with it on and off, their ratio, and the largest difference of the
-//! applied currents. A measurement to rerun when settings change, not a test.
+//! Interleaved comparison of solver settings on the same cold MPC+ instances (every solve is a
+//! Clarabel solve: `reset` before each): median / p99 solve time, mean iterations, how often the
+//! polish certified, rejection reasons, and the largest applied-current difference from a
+//! reference (tolerances 1e-9, polish on). A measurement to rerun when settings change, not a
+//! test: `cargo run --release -p orchestrator --example mpc_settings [preset]`.
 
-use orchestrator::control::{Controller, ControllerInput, Mpc, MpcParams};
+use std::collections::BTreeMap;
 
-fn mpc(iterative_refinement: bool) -> Mpc {
-    let mut p = MpcParams::mpc_plus_0p5hz();
-    p.solver.iterative_refinement = iterative_refinement;
+use orchestrator::control::{Controller, ControllerInput, Mpc, MpcParams, Polish};
+
+fn mpc(preset: &str, tol: f64, refinement: bool, polish: bool) -> Mpc {
+    let mut p = MpcParams::preset(preset).expect("preset name");
+    p.solver.tol_gap_abs = tol;
+    p.solver.tol_gap_rel = tol;
+    p.solver.tol_feas = tol;
+    p.solver.max_iter = 200;
+    p.solver.iterative_refinement = refinement;
+    p.solver.polish = polish;
     Mpc::new(p).expect("valid preset")
 }
 
+#[derive(Default)]
+struct Stats {
+    times: Vec<f64>,
+    iterations: u64,
+    certified: usize,
+    rejected: BTreeMap<String, usize>,
+    fallbacks: usize,
+    max_diff: f64,
+}
+
 fn main() {
-    let (mut on, mut off) = (mpc(true), mpc(false));
-    let (mut t_on, mut t_off, mut max_diff, mut fallbacks) = (Vec::new(), Vec::new(), 0.0f64, 0);
+    let preset = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "mpc-plus-0.5hz".into());
+    let mut reference = mpc(&preset, 1e-9, false, true);
+    let mut candidates: Vec<(String, Mpc, Stats)> = [
+        (1e-8, true, false),
+        (1e-8, false, false),
+        (1e-8, false, true),
+        (1e-7, false, true),
+        (1e-6, false, true),
+        (1e-5, false, true),
+    ]
+    .into_iter()
+    .map(|(tol, refine, polish)| {
+        (
+            format!("tol {tol:.0e} refine {refine} polish {polish}"),
+            mpc(&preset, tol, refine, polish),
+            Stats::default(),
+        )
+    })
+    .collect();
     let mut state = 12345u64;
     let mut uniform = || {
         state = state
@@ -20,43 +58,59 @@ fn main() {
             .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let n = 3000;
+    let n = 2000;
     for k in 0..n {
         let input = ControllerInput {
-            t: k as f64 * 0.2,
+            t: 2000.0 * uniform(),
             p_demand_kw: -100.0 + 250.0 * uniform(),
-            soc_b: 0.3 + 0.5 * uniform(),
+            soc_b: 0.22 + 0.66 * uniform(),
             v_sc: 330.0 + 280.0 * uniform(),
-            r_s_hat: 0.064,
+            r_s_hat: 0.02 + 0.08 * uniform(),
         };
-        // Alternate which runs first so that cache and load effects fall on both alike.
-        let (a, b) = if k % 2 == 0 {
-            let a = on.step(&input).expect("valid input");
-            (a, off.step(&input).expect("valid input"))
-        } else {
-            let b = off.step(&input).expect("valid input");
-            (on.step(&input).expect("valid input"), b)
-        };
-        fallbacks +=
-            a.diagnostics.fallback.is_some() as usize + b.diagnostics.fallback.is_some() as usize;
-        t_on.push(a.diagnostics.solve_time_us);
-        t_off.push(b.diagnostics.solve_time_us);
-        max_diff = max_diff
-            .max((a.command.i_b_applied - b.command.i_b_applied).abs())
-            .max((a.command.i_sc - b.command.i_sc).abs());
-        on.reset();
-        off.reset();
+        reference.reset();
+        let want = reference.step(&input).expect("valid input");
+        // Rotate the order so that cache and load effects fall on all alike.
+        let m = candidates.len();
+        for j in 0..m {
+            let (_, ctl, st) = &mut candidates[(j + k) % m];
+            ctl.reset();
+            let got = ctl.step(&input).expect("valid input");
+            st.times.push(got.diagnostics.solve_time_us);
+            st.iterations += u64::from(got.diagnostics.iterations);
+            st.fallbacks += usize::from(got.diagnostics.fallback.is_some());
+            match got.diagnostics.polish {
+                Polish::Certified { .. } => st.certified += 1,
+                Polish::Rejected { reason } => {
+                    *st.rejected.entry(format!("{reason:?}")).or_default() += 1
+                }
+                Polish::NotRun => {}
+            }
+            st.max_diff = st
+                .max_diff
+                .max((got.command.i_b_applied - want.command.i_b_applied).abs())
+                .max((got.command.i_sc - want.command.i_sc).abs());
+        }
     }
-    t_on.sort_by(f64::total_cmp);
-    t_off.sort_by(f64::total_cmp);
-    let (median, p99) = (n / 2, n * 99 / 100);
+    println!("{preset}, {n} cold instances; reference: tol 1e-9, polish on");
     println!(
-        "refinement on: median {:.0} µs, p99 {:.0} µs; off: median {:.0} µs, p99 {:.0} µs; ratio {:.2}; max current difference {:.1e} A; fallbacks {fallbacks}",
-        t_on[median],
-        t_on[p99],
-        t_off[median],
-        t_off[p99],
-        t_off[median] / t_on[median],
-        max_diff
+        "{:<36} {:>9} {:>8} {:>6} {:>9} {:>10}  rejected",
+        "settings", "median µs", "p99 µs", "iters", "certified", "max ΔA"
     );
+    for (name, _, st) in &mut candidates {
+        st.times.sort_by(f64::total_cmp);
+        println!(
+            "{name:<36} {:>9.0} {:>8.0} {:>6.1} {:>9} {:>10.1e}  {:?}{}",
+            st.times[n / 2],
+            st.times[n * 99 / 100],
+            st.iterations as f64 / n as f64,
+            st.certified,
+            st.max_diff,
+            st.rejected,
+            if st.fallbacks > 0 {
+                format!(" fallbacks {}", st.fallbacks)
+            } else {
+                String::new()
+            }
+        );
+    }
 }

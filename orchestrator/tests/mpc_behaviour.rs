@@ -2,8 +2,10 @@
 //! loop, infeasible demand, SC at its SoC limits, rejected input, determinism, fallbacks, CLI.
 
 use orchestrator::control::{
-    ControlError, Controller, ControllerInput, Decision, Fallback, Mpc, MpcParams, SolveStatus,
+    ControlError, Controller, ControllerInput, Decision, Fallback, Mpc, MpcParams, Polish,
+    SolvePath, SolveStatus,
 };
+use orchestrator::scenario::{DemandProfile, DriveCycle, Vehicle};
 
 fn input(t: f64, p_demand_kw: f64, soc_b: f64, v_sc: f64) -> ControllerInput {
     ControllerInput {
@@ -292,7 +294,9 @@ fn same_input_gives_a_bit_identical_decision() {
 
 #[test]
 fn solver_failure_falls_back_to_a_bounded_command() {
-    let prm = MpcParams::mpc_plus_0p5hz();
+    let mut prm = MpcParams::mpc_plus_0p5hz();
+    // Clarabel's failure is what is tested: the warm path would answer without it.
+    prm.solver.warm_active_set = false;
     let l = prm.limits.clone();
     let mut mpc = Mpc::new(prm.clone()).expect("controller");
     // no previous plan: rule-based split
@@ -330,6 +334,69 @@ fn solver_failure_falls_back_to_a_bounded_command() {
         assert!(dec.command.i_sc <= 1e-9);
     }
     assert!((l.i_sc_min..=l.i_sc_max).contains(&dec.command.i_sc));
+}
+
+/// The warm path (previous step's active set, certified by the KKT conditions) returns the same
+/// decision as a cold Clarabel solve + polish, over a stretch of the Manhattan cycle with the
+/// state moved by the commands; and it is the path actually taken on most steps.
+#[test]
+fn warm_path_gives_the_cold_solution() {
+    let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
+    let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
+    for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p5hz()] {
+        let mut warm = Mpc::new(prm.clone()).expect("controller");
+        let mut cold_prm = prm.clone();
+        cold_prm.solver.warm_active_set = false;
+        let mut cold = Mpc::new(cold_prm).expect("controller");
+        let l = &prm.limits;
+        let (mut soc_b, mut e_sc) = (0.6, l.c_sc * (0.9 * l.v_sc_max).powi(2) / 2000.0);
+        let steps = (300.0 / prm.ts) as usize;
+        let (mut warm_steps, mut worst) = (0, 0.0f64);
+        for k in 0..steps {
+            let t = k as f64 * prm.ts;
+            let inp = ControllerInput {
+                t,
+                p_demand_kw: demand.at(t),
+                soc_b,
+                v_sc: (2000.0 * e_sc / l.c_sc).sqrt(),
+                r_s_hat: 0.05,
+            };
+            let a = warm.step(&inp).expect("step");
+            let b = cold.step(&inp).expect("step");
+            assert_eq!(b.diagnostics.path, SolvePath::Clarabel);
+            assert!(
+                matches!(b.diagnostics.polish, Polish::Certified { .. }),
+                "t = {t}: cold polish {:?}",
+                b.diagnostics.polish
+            );
+            warm_steps += usize::from(a.diagnostics.path == SolvePath::WarmActiveSet);
+            let d = (a.command.i_b_applied - b.command.i_b_applied)
+                .abs()
+                .max((a.command.i_sc - b.command.i_sc).abs());
+            worst = worst.max(d);
+            assert!(
+                d <= 1e-6,
+                "t = {t}: warm and cold commands differ by {d:.2e} A"
+            );
+            let (ja, jb) = (a.diagnostics.objective, b.diagnostics.objective);
+            let (ja, jb) = (ja.expect("objective"), jb.expect("objective"));
+            assert!(
+                (ja - jb).abs() <= 1e-9 * jb.abs().max(1.0),
+                "t = {t}: J {ja} vs {jb}"
+            );
+            soc_b -= prm.ts * a.command.i_b_applied / (3600.0 * l.q_b_ah);
+            e_sc -= prm.ts * inp.v_sc * a.command.i_sc / 1000.0;
+        }
+        println!(
+            "{:?}: {warm_steps}/{steps} steps on the warm path, worst difference {worst:.1e} A",
+            prm.injection
+        );
+        // Measured 97–99 % over the whole cycle; a broken warm path or repair shows up here.
+        assert!(
+            warm_steps * 10 >= steps * 8,
+            "warm path used on only {warm_steps}/{steps} steps"
+        );
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::Command as Process;
 
-use orchestrator::control::{ControllerInput, Mpc, MpcParams, Plan};
+use orchestrator::control::{ControllerInput, Mpc, MpcParams, Plan, Polish};
 use serde_json::{Value, json};
 
 /// SplitMix64: a fixed-seed generator, enough for test cases.
@@ -85,33 +85,22 @@ fn cases(rng: &mut Rng, count: usize) -> Vec<ControllerInput> {
 
 /// Objective agreement required (relative).
 const OBJECTIVE_REL_TOL: f64 = 1e-6;
-/// Applied-current agreement required (A). The issue asks for 1e-4 A; the interior-point solution
-/// stops at ~1e-4..1e-3 A from the IPOPT optimum because the cost is flat in i_b (ΔJ ≈ 2e-7 for
-/// 1e-4 A, i.e. 1e-11 relative, below what Clarabel reaches: 1e-10 gives AlmostSolved). An
-/// active-set polish would close the gap; until then this is the bound the test enforces.
-const CURRENT_TOL_A: f64 = 1e-3;
-
-/// Tight tolerances for the comparison (the default 1e-8 are for the loop).
-fn tight(mut p: MpcParams) -> MpcParams {
-    p.solver.tol_gap_abs = 1e-9;
-    p.solver.tol_gap_rel = 1e-9;
-    p.solver.tol_feas = 1e-9;
-    p.solver.max_iter = 200;
-    // At 1e-9 a few percent of the instances end AlmostSolved (Clarabel's precision floor on
-    // this problem); they are still compared below.
-    p.solver.accept_almost_solved = true;
-    p
-}
+/// Applied-current agreement required (A), as the issue asks. The interior-point solution alone
+/// stops ~1e-4..1e-3 A from the optimum (the cost is flat in i_b: 1e-4 A ≈ 1e-11 relative); the
+/// polish (KKT solve on Clarabel's active set, active_set.rs) is what makes this hold.
+const CURRENT_TOL_A: f64 = 1e-4;
 
 fn compare(name: &str, params: MpcParams, seed: u64) {
-    let params = tight(params);
     let mut mpc = Mpc::new(params.clone()).expect("controller");
     let mut rng = Rng(seed);
     let inputs = cases(&mut rng, 240);
     let mut ours: Vec<(ControllerInput, Plan, f64, f64)> = Vec::new();
+    let mut certified = 0;
     for inp in &inputs {
+        // cold: every case is a Clarabel solve + polish (the warm path has its own test)
         mpc.reset();
         let (dec, plan) = mpc.solve(inp).expect("valid input");
+        certified += usize::from(matches!(dec.diagnostics.polish, Polish::Certified { .. }));
         let plan = plan.unwrap_or_else(|| {
             panic!(
                 "{name}: no solution ({:?}) for {inp:?}",
@@ -154,10 +143,19 @@ fn compare(name: &str, params: MpcParams, seed: u64) {
     }
     println!(
         "{name}: {} cases ({feasible} feasible), worst objective rel diff {worst_rel:.3e}, \
-         worst |Δ i_b applied| {worst_ib:.3e} A, worst |Δ i_SC| {worst_isc:.3e} A",
+         worst |Δ i_b applied| {worst_ib:.3e} A, worst |Δ i_SC| {worst_isc:.3e} A, \
+         polish certified {certified}",
         ours.len()
     );
     assert!(feasible >= 200, "{name}: only {feasible} feasible cases");
+    // The 1e-4 A agreement rests on the polish; an uncertified case would be Clarabel's own
+    // answer, ~1e-4..1e-3 A off.
+    assert_eq!(
+        certified,
+        ours.len(),
+        "{name}: the polish certified only {certified} of {} cases",
+        ours.len()
+    );
     assert!(
         failures.is_empty(),
         "{name}: {} mismatches:\n{}",

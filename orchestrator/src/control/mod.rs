@@ -10,11 +10,15 @@
 //! | `problem.rs` | variable layout and the conic data (P, q, A, b, cones) of one step |
 //! | `sparse.rs` | fixed-pattern CSC assembly (so data can be updated in place) |
 //! | `plan.rs` | a plan in the paper's variables: SC voltages, currents, objective, checks |
+//! | `nlp.rs` | the same step as a smooth problem in (i_b, I_ex, p_k, s), exact derivatives |
+//! | `active_set.rs` | KKT solve on a fixed active set and its optimality certificate |
 //! | `fallback.rs` | previous plan shifted, bounded rule-based split |
-//! | `mpc.rs` | the controller: one Clarabel solver built once, data updated each step |
+//! | `mpc.rs` | the controller: warm active set, else Clarabel (built once) + polish, else fallback |
 
+mod active_set;
 mod fallback;
 mod mpc;
+mod nlp;
 mod params;
 mod plan;
 mod problem;
@@ -22,6 +26,7 @@ mod sparse;
 
 use serde::{Deserialize, Serialize};
 
+pub use active_set::Reject;
 pub use mpc::Mpc;
 pub use params::{HessLimits, Injection, MpcParams, SolverSettings};
 pub use plan::{Plan, PlanCheck};
@@ -82,13 +87,40 @@ pub enum Fallback {
     RuleBasedSplit,
 }
 
+/// Which path produced the solution (FORMULATION.md, "Polish and warm path").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolvePath {
+    /// The previous step's active set, solved and certified optimal by the KKT conditions;
+    /// Clarabel did not run.
+    WarmActiveSet,
+    /// Clarabel's interior-point solve (see [`Polish`] for what happened after it).
+    Clarabel,
+}
+
+/// The KKT solve on the active set (after Clarabel: the polish; on the warm path: the solve).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "outcome")]
+pub enum Polish {
+    /// Disabled, or no solver solution to polish (fallback).
+    NotRun,
+    /// Solved and certified: the plan is the exact optimum of the active set, which satisfies
+    /// every KKT condition of the full problem.
+    Certified { newton_iterations: u32 },
+    /// Not certified: the plan is Clarabel's own solution.
+    Rejected { reason: Reject },
+}
+
 /// What happened in this step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Diagnostics {
+    /// Status of the Clarabel solve; `Solved` on the warm path (certified without Clarabel).
     pub status: SolveStatus,
-    /// Interior-point iterations.
+    pub path: SolvePath,
+    /// Interior-point iterations (0 on the warm path).
     pub iterations: u32,
-    /// Wall time of the Clarabel solve (µs), data update excluded.
+    pub polish: Polish,
+    /// Wall time of the whole solve (µs): warm attempt, data update, Clarabel, polish.
     pub solve_time_us: f64,
     /// Cost of the returned plan evaluated in the paper's variables (FORMULATION.md, "Objective");
     /// `None` when a fallback produced the command.

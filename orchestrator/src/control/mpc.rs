@@ -5,14 +5,38 @@ use std::time::Instant;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
 
+use super::active_set::{self, ActiveSet};
 use super::fallback::{self, StoredPlan};
-use super::params::{Injection, MpcParams};
+use super::nlp::Nlp;
+use super::params::MpcParams;
 use super::plan::Plan;
 use super::problem::{self, Layout, ProblemData, S_IB, S_IEX, S_P, S_S, StepData};
 use super::sparse::Pattern;
 use super::{
-    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, SolveStatus,
+    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Polish, Reject,
+    SolvePath, SolveStatus,
 };
+
+/// Active-set thresholds of the polish (slack < tau · dual), tried in turn.
+const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
+
+/// Active-set repairs the warm path tries before it hands over to Clarabel.
+const MAX_REPAIRS: usize = 3;
+
+/// The last certified solution: its active set is the first guess of the next step.
+#[derive(Debug, Clone)]
+struct Warm {
+    set: ActiveSet,
+    y: Vec<f64>,
+}
+
+/// How a solution was obtained (the solver-side part of [`Diagnostics`]).
+struct Solved {
+    status: SolveStatus,
+    path: SolvePath,
+    iterations: u32,
+    polish: Polish,
+}
 
 /// MPC− or MPC+ (per [`MpcParams::injection`]) solved by Clarabel.
 pub struct Mpc {
@@ -25,6 +49,7 @@ pub struct Mpc {
     a_nz: Vec<f64>,
     solver: DefaultSolver<f64>,
     prev: Option<StoredPlan>,
+    warm: Option<Warm>,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -100,6 +125,7 @@ impl Mpc {
             data,
             solver,
             prev: None,
+            warm: None,
         })
     }
 
@@ -115,12 +141,18 @@ impl Mpc {
             .map_err(|e| ControlError::Setup(e.to_string()))
     }
 
-    /// Forget the stored plan (e.g. after a jump in time).
+    /// Forget the stored plan and active set (e.g. after a jump in time): the next step is a
+    /// cold Clarabel solve.
     pub fn reset(&mut self) {
         self.prev = None;
+        self.warm = None;
     }
 
     /// Solve one step and return the full plan with the decision (None plan on fallback).
+    ///
+    /// Order: (1) the warm path, if the previous step left a certified active set: one KKT
+    /// solve, accepted only if it passes the full KKT check; (2) Clarabel, then the polish of
+    /// its solution on the active set it identifies; (3) the fallbacks.
     pub fn solve(
         &mut self,
         input: &ControllerInput,
@@ -141,6 +173,25 @@ impl Mpc {
             r_s_hat: input.r_s_hat,
         };
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
+        let start = Instant::now();
+        let nlp = Nlp::new(&self.params, &d);
+
+        if self.params.solver.warm_active_set
+            && let Some((cert, set)) = self.warm_solve(&nlp)
+        {
+            let solved = Solved {
+                status: SolveStatus::Solved,
+                path: SolvePath::WarmActiveSet,
+                iterations: 0,
+                polish: Polish::Certified {
+                    newton_iterations: cert.newton_iterations,
+                },
+            };
+            let us = start.elapsed().as_secs_f64() * 1e6;
+            let (decision, plan) = self.accept(&d, &nlp, cos0, cert.y, Some(set), solved, us);
+            return Ok((decision, Some(plan)));
+        }
+
         problem::assemble(&self.layout, &self.params, &d, &mut self.data);
         self.p_pattern.scatter(&self.data.p.values, &mut self.p_nz);
         self.a_pattern.scatter(&self.data.a.values, &mut self.a_nz);
@@ -150,54 +201,126 @@ impl Mpc {
             .and_then(|()| self.solver.update_q(&self.data.q))
             .and_then(|()| self.solver.update_A(&self.a_nz))
             .and_then(|()| self.solver.update_b(&self.data.b));
-
-        let (status, iterations, solve_time_us) = if updated.is_ok() {
-            let start = Instant::now();
+        let (status, iterations) = if updated.is_ok() {
             self.solver.solve();
-            let us = start.elapsed().as_secs_f64() * 1e6;
             let sol = &self.solver.solution;
-            (map_status(sol.status), sol.iterations, us)
+            (map_status(sol.status), sol.iterations)
         } else {
-            (SolveStatus::Other, 0, 0.0)
+            (SolveStatus::Other, 0)
         };
         let usable = status == SolveStatus::Solved
             || (status == SolveStatus::AlmostSolved && self.params.solver.accept_almost_solved);
-        let accepted = if usable {
-            self.accept(&d, cos0, status, iterations, solve_time_us)
-        } else {
-            None
+        let y0 = usable.then(|| self.conic_solution(&nlp)).flatten();
+        let Some(y0) = y0 else {
+            let us = start.elapsed().as_secs_f64() * 1e6;
+            return Ok((self.fallback(&d, cos0, status, iterations, us), None));
         };
-        if let Some((decision, plan)) = accepted {
-            return Ok((decision, Some(plan)));
-        }
-        Ok((
-            self.fallback(&d, cos0, status, iterations, solve_time_us),
-            None,
-        ))
+        let (y, set, polish) = if self.params.solver.polish {
+            self.polish(&nlp, y0)
+        } else {
+            (y0, None, Polish::NotRun)
+        };
+        let solved = Solved {
+            status,
+            path: SolvePath::Clarabel,
+            iterations,
+            polish,
+        };
+        let us = start.elapsed().as_secs_f64() * 1e6;
+        let (decision, plan) = self.accept(&d, &nlp, cos0, y, set, solved, us);
+        Ok((decision, Some(plan)))
     }
 
-    /// Turn the solver's x into a plan and a bounded command; None if x is not finite.
-    fn accept(
-        &mut self,
-        d: &StepData,
-        cos0: f64,
-        status: SolveStatus,
-        iterations: u32,
-        solve_time_us: f64,
-    ) -> Option<(Decision, Plan)> {
+    /// The warm path: the previous step's active set from its solution, repaired up to
+    /// `MAX_REPAIRS` times along the failed certificates; None if nothing was certified.
+    fn warm_solve(&self, nlp: &Nlp) -> Option<(active_set::Certified, ActiveSet)> {
+        let warm = self.warm.as_ref()?;
+        let mut set = warm.set.clone();
+        let mut y = warm.y.clone();
+        for _ in 0..=MAX_REPAIRS {
+            match active_set::solve(nlp, &set, &y) {
+                Ok(cert) => return Some((cert, set)),
+                Err(failure) => {
+                    set.apply(failure.repair?);
+                    if let Some(last) = failure.y {
+                        y = last;
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Polish Clarabel's solution y0: KKT solves on the active sets read off its complementarity
+    /// at decreasing thresholds (each distinct set tried once); the first certified one wins.
+    fn polish(&self, nlp: &Nlp, y0: Vec<f64>) -> (Vec<f64>, Option<ActiveSet>, Polish) {
+        let mut tried: Vec<ActiveSet> = Vec::new();
+        let mut first_reason = None;
+        for tau in POLISH_THRESHOLDS {
+            let set = self.conic_active_set(nlp, &y0, tau);
+            if tried.contains(&set) {
+                continue;
+            }
+            match active_set::solve(nlp, &set, &y0) {
+                Ok(cert) => {
+                    let polish = Polish::Certified {
+                        newton_iterations: cert.newton_iterations,
+                    };
+                    return (cert.y, Some(set), polish);
+                }
+                Err(failure) => {
+                    first_reason.get_or_insert(failure.reason);
+                    tried.push(set);
+                }
+            }
+        }
+        let reason = first_reason.unwrap_or(Reject::Singular);
+        (y0, None, Polish::Rejected { reason })
+    }
+
+    /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.
+    fn conic_solution(&self, nlp: &Nlp) -> Option<Vec<f64>> {
         let x = &self.solver.solution.x;
         if x.iter().any(|v| !v.is_finite()) {
             return None;
         }
         let lay = &self.layout;
-        let i_b = S_IB * x[lay.ib];
-        let i_ex = match (&self.params.injection, lay.iex) {
-            (Injection::Optimised { .. }, Some((ie, _))) => S_IEX * x[ie],
-            (Injection::Fixed { i_ex, .. }, _) => *i_ex,
-            _ => 0.0,
-        };
-        let p_sc: Vec<f64> = (0..lay.n).map(|k| S_P * x[lay.p(k)]).collect();
-        let slack_solver = S_S * x[lay.s];
+        let mut y = vec![0.0; nlp.dim];
+        y[0] = S_IB * x[lay.ib];
+        if let (Some(j), Some((ie, _))) = (nlp.iex, lay.iex) {
+            y[j] = S_IEX * x[ie];
+        }
+        for k in 0..lay.n {
+            y[nlp.p0 + k] = S_P * x[lay.p(k)];
+        }
+        y[nlp.s] = (S_S * x[lay.s]).max(0.0);
+        nlp.in_domain(&y).then_some(y)
+    }
+
+    /// The active set of Clarabel's solution (its nonnegative block).
+    fn conic_active_set(&self, nlp: &Nlp, y: &[f64], tau: f64) -> ActiveSet {
+        let sol = &self.solver.solution;
+        let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
+        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(y, k)).collect();
+        ActiveSet::from_complementarity(nlp.n, &sol.s[nn.clone()], &sol.z[nn], &mismatch, tau)
+    }
+
+    /// Turn a solution y into a plan and a bounded command; keep it (and its certified active
+    /// set, if any) for the warm path and the shifted-plan fallback.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        d: &StepData,
+        nlp: &Nlp,
+        cos0: f64,
+        y: Vec<f64>,
+        set: Option<ActiveSet>,
+        solved: Solved,
+        solve_time_us: f64,
+    ) -> (Decision, Plan) {
+        let i_b = y[0];
+        let i_ex = nlp.i_ex(&y);
+        let p_sc: Vec<f64> = (0..nlp.n).map(|k| y[nlp.p0 + k]).collect();
         let plan = Plan::evaluate(
             &self.params,
             d.t,
@@ -222,21 +345,24 @@ impl Mpc {
             i_ex,
             p_sc_kw: p_sc,
         });
+        self.warm = set.map(|set| Warm { set, y: y.clone() });
         let diagnostics = Diagnostics {
-            status,
-            iterations,
+            status: solved.status,
+            path: solved.path,
+            iterations: solved.iterations,
+            polish: solved.polish,
             solve_time_us,
             objective: Some(plan.objective),
-            slack_kw: slack_solver.max(0.0),
+            slack_kw: y[nlp.s].max(0.0),
             ..step0_balance(&self.params, d, &command)
         };
-        Some((
+        (
             Decision {
                 command,
                 diagnostics,
             },
             plan,
-        ))
+        )
     }
 
     fn fallback(
@@ -266,7 +392,9 @@ impl Mpc {
             command,
             diagnostics: Diagnostics {
                 status,
+                path: SolvePath::Clarabel,
                 iterations,
+                polish: Polish::NotRun,
                 solve_time_us,
                 objective: None,
                 fallback: Some(which),
@@ -288,7 +416,9 @@ fn step0_balance(prm: &MpcParams, d: &StepData, c: &Command) -> Diagnostics {
     };
     Diagnostics {
         status: SolveStatus::Other,
+        path: SolvePath::Clarabel,
         iterations: 0,
+        polish: Polish::NotRun,
         solve_time_us: 0.0,
         objective: None,
         slack_kw: (mismatch.abs() - prm.epsilon_kw).max(0.0),

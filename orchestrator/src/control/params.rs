@@ -95,13 +95,13 @@ impl Injection {
     }
 }
 
-/// Clarabel settings exposed to the user (the rest stay at Clarabel's defaults, except that
-/// presolve is off so that data updates are always allowed, and verbose is off).
+/// Solver settings exposed to the user: Clarabel's (the rest stay at Clarabel's defaults, except
+/// that presolve is off so that data updates are always allowed, and verbose is off), the polish
+/// and the warm path (FORMULATION.md, "Solver use").
 ///
-/// Iterative refinement is off by default: on 3000 random MPC+ instances it cut the median solve
-/// time to 0.66× (interleaved in one run, `cargo run --release --example mpc_settings`) with
-/// applied currents within 6e-5 A of the refined solve and no fallback; the IPOPT cross-check
-/// passes with it off.
+/// Iterative refinement is off by default: on 2000 random cold MPC+ instances it costs 1.5× the
+/// median solve time (interleaved in one run, `cargo run --release -p orchestrator --example
+/// mpc_settings`) and the polish ends both at the same point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
@@ -113,6 +113,10 @@ pub struct SolverSettings {
     pub iterative_refinement: bool,
     /// Accept `AlmostSolved` (reduced accuracy) as a solution instead of falling back.
     pub accept_almost_solved: bool,
+    /// Polish Clarabel's solution: KKT solve on its active set, kept only if certified.
+    pub polish: bool,
+    /// Try the previous step's certified active set before running Clarabel.
+    pub warm_active_set: bool,
 }
 
 impl Default for SolverSettings {
@@ -125,6 +129,8 @@ impl Default for SolverSettings {
             equilibrate: true,
             iterative_refinement: false,
             accept_almost_solved: true,
+            polish: true,
+            warm_active_set: true,
         }
     }
 }

@@ -1,0 +1,381 @@
+//! KKT solve of the smooth problem (`nlp.rs`) on a fixed active set, and its certificate.
+//!
+//! Given a guess of which constraints hold with equality, Newton's method on the KKT system
+//! `[∇²L Jᵀ; J 0] [Δy; λ] = [−∇J; −c]` converges in a few steps; the point is then checked against
+//! *all* the KKT conditions of the full problem (primal feasibility of every constraint, signs of
+//! the multipliers, the subgradient of the L1 balance). The problem is convex (FORMULATION.md), so
+//! a point that passes is the global optimum, whatever produced the guess. Two producers:
+//! - the polish: the active set read off Clarabel's solution (complementarity `z > s`), which
+//!   turns an interior-point answer (≈1e-4 A from the optimum: the cost is flat in i_b) into the
+//!   exact vertex of the active set;
+//! - the warm path: the previous step's certified active set, tried before Clarabel runs at all.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::nlp::Nlp;
+
+/// Which constraints hold with equality.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ActiveSet {
+    /// σ_k ∈ {−1, 0, +1}: sign of the power mismatch m_k; 0 means m_k = 0 is imposed.
+    pub sigma: Vec<i8>,
+    /// Whether `Σ |m_k| ≤ ε + s` is active (then `Σ σ_k m_k = ε + s` is imposed).
+    pub balance: bool,
+    /// Active inequalities, indices into [`Nlp::ineqs`].
+    pub ineqs: Vec<usize>,
+}
+
+/// Why a KKT solve was not certified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reject {
+    /// The KKT matrix is singular (dependent active constraints).
+    Singular,
+    /// Newton's method did not converge within its iteration limit.
+    NoConvergence,
+    /// An iterate left the domain (SC energy ≤ 0, I_ex ≤ 0, non-finite).
+    LeftDomain,
+    /// A constraint outside the active set is violated, or a mismatch has the wrong sign.
+    PrimalInfeasible,
+    /// A multiplier has the wrong sign: the active set is not optimal.
+    DualInfeasible,
+}
+
+/// A change of the active set, suggested by a failed certificate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Repair {
+    /// Impose a violated inequality.
+    Add(usize),
+    /// Release an inequality whose multiplier is negative.
+    Drop(usize),
+    /// Impose the balance, violated while inactive.
+    AddBalance,
+    /// Release the balance (negative multiplier).
+    DropBalance,
+    /// m_k changed sign: impose m_k = 0.
+    Pin(usize),
+    /// m_k = 0 is too tight: let it take this sign.
+    Release(usize, i8),
+}
+
+impl ActiveSet {
+    /// Apply a repair (keeps `ineqs` sorted).
+    pub fn apply(&mut self, repair: Repair) {
+        match repair {
+            Repair::Add(i) => {
+                if let Err(pos) = self.ineqs.binary_search(&i) {
+                    self.ineqs.insert(pos, i);
+                }
+            }
+            Repair::Drop(i) => self.ineqs.retain(|&j| j != i),
+            Repair::AddBalance => self.balance = true,
+            Repair::DropBalance => self.balance = false,
+            Repair::Pin(k) => self.sigma[k] = 0,
+            Repair::Release(k, s) => self.sigma[k] = s,
+        }
+    }
+}
+
+/// Why a KKT solve failed, the last Newton iterate when it converged (a good start for the next
+/// attempt), and the suggested change of the active set when the certificate failed.
+#[derive(Debug, Clone)]
+pub struct Failure {
+    pub reason: Reject,
+    pub repair: Option<Repair>,
+    pub y: Option<Vec<f64>>,
+}
+
+impl Failure {
+    fn plain(reason: Reject) -> Self {
+        Self {
+            reason,
+            repair: None,
+            y: None,
+        }
+    }
+}
+
+/// A certified KKT point.
+#[derive(Debug, Clone)]
+pub struct Certified {
+    pub y: Vec<f64>,
+    pub newton_iterations: u32,
+}
+
+impl ActiveSet {
+    /// The active set of an interior-point solution of the conic program, from the
+    /// complementarity of its nonnegative block (`slack`, `dual`: rows in `problem.rs` order:
+    /// 2N mismatch rows, the balance row, then one row per [`Nlp::ineqs`] entry). A row is active
+    /// when `slack < tau · dual`. Near the end of the interior-point path slack·dual ≈ μ for every
+    /// row, so active rows have slack/dual ≈ μ/dual² and inactive ones ≈ slack²/μ; `tau` = 1 is
+    /// the usual split, a smaller one marks fewer rows active (primal and dual units differ).
+    pub fn from_complementarity(
+        n: usize,
+        slack: &[f64],
+        dual: &[f64],
+        mismatch: &[f64],
+        tau: f64,
+    ) -> Self {
+        let active = |r: usize| slack[r] < tau * dual[r];
+        let sigma = (0..n)
+            .map(|k| match (active(2 * k), active(2 * k + 1)) {
+                (true, true) => 0,
+                (true, false) => 1,
+                (false, true) => -1,
+                // |m_k| < a_k: only possible with the balance inactive; the sign is then free.
+                (false, false) => {
+                    if mismatch[k] < 0.0 {
+                        -1
+                    } else {
+                        1
+                    }
+                }
+            })
+            .collect();
+        Self {
+            sigma,
+            balance: active(2 * n),
+            ineqs: (2 * n + 1..slack.len())
+                .filter(|&r| active(r))
+                .map(|r| r - (2 * n + 1))
+                .collect(),
+        }
+    }
+}
+
+const MAX_NEWTON: u32 = 12;
+/// Primal tolerance (A or kW: the variables are O(1..100)).
+const TOL_PRIMAL: f64 = 1e-7;
+/// Dual tolerance, relative to the largest cost-gradient entry (≈ ρ = 1e4 per kW of slack, so
+/// ≈ 1e-5 W/A). A multiplier of the wrong sign δ moves the point by about δ / (∂²J/∂i_b²) ≈ δ A
+/// (the cost curvature in i_b is ≈ 1 W/A²), so this bounds the error of a certified point to
+/// ≈ 1e-5 A.
+const TOL_DUAL_REL: f64 = 1e-9;
+/// Newton stops when the step is below this (relative to max(1, |y|∞)).
+const TOL_STEP_REL: f64 = 1e-12;
+
+/// One constraint row of the equality system.
+enum Row {
+    /// m_k = 0 (σ_k = 0).
+    ZeroMismatch(usize),
+    /// Σ σ_k m_k − s − ε = 0.
+    Balance,
+    /// g_i(y) = 0 for an active inequality.
+    Ineq(usize),
+}
+
+/// Solve the KKT conditions on `set` from `y0` and certify the result.
+pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
+    let dim = nlp.dim;
+    let mut rows: Vec<Row> = Vec::with_capacity(nlp.n + 1 + set.ineqs.len());
+    rows.extend(
+        (0..nlp.n)
+            .filter(|&k| set.sigma[k] == 0)
+            .map(Row::ZeroMismatch),
+    );
+    if set.balance {
+        rows.push(Row::Balance);
+    }
+    rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
+    let m = rows.len();
+    if m > dim {
+        return Err(Failure::plain(Reject::Singular));
+    }
+
+    let mut y = y0.to_vec();
+    if !nlp.in_domain(&y) {
+        return Err(Failure::plain(Reject::LeftDomain));
+    }
+    let mut grad = vec![0.0; dim];
+    let mut hess = DMatrix::zeros(dim, dim);
+    let mut jac = DMatrix::zeros(m, dim);
+    let mut cval = vec![0.0; m];
+    let mut lambda = vec![0.0; m];
+    let mut row_buf = vec![0.0; dim];
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < MAX_NEWTON {
+        iterations += 1;
+        nlp.cost_derivatives(&y, &mut grad, &mut hess);
+        for (r, row) in rows.iter().enumerate() {
+            row_buf.fill(0.0);
+            cval[r] = match *row {
+                Row::ZeroMismatch(k) => {
+                    for (j, v) in nlp.mismatch_grad(k) {
+                        row_buf[j] += v;
+                    }
+                    nlp.mismatch(&y, k)
+                }
+                Row::Balance => balance_row(nlp, set, &y, &mut row_buf),
+                Row::Ineq(i) => {
+                    // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
+                    nlp.ineq_derivatives(i, &y, &mut row_buf, lambda[r], &mut hess);
+                    nlp.ineq_value(i, &y)
+                }
+            };
+            for j in 0..dim {
+                jac[(r, j)] = row_buf[j];
+            }
+        }
+        let mut kkt = DMatrix::zeros(dim + m, dim + m);
+        kkt.view_mut((0, 0), (dim, dim)).copy_from(&hess);
+        kkt.view_mut((dim, 0), (m, dim)).copy_from(&jac);
+        kkt.view_mut((0, dim), (dim, m)).copy_from(&jac.transpose());
+        let mut rhs = nalgebra::DVector::zeros(dim + m);
+        for j in 0..dim {
+            rhs[j] = -grad[j];
+        }
+        for r in 0..m {
+            rhs[dim + r] = -cval[r];
+        }
+        let lu = kkt.full_piv_lu();
+        // Relative pivot check: an exactly singular matrix is rare in floating point.
+        let diag = lu.u().diagonal();
+        let (pmax, pmin) = diag.iter().fold((0.0f64, f64::MAX), |(hi, lo), v| {
+            (hi.max(v.abs()), lo.min(v.abs()))
+        });
+        let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
+            return Err(Failure::plain(Reject::Singular));
+        };
+        let mut step = 0.0f64;
+        for j in 0..dim {
+            y[j] += sol[j];
+            step = step.max(sol[j].abs());
+        }
+        for r in 0..m {
+            lambda[r] = sol[dim + r];
+        }
+        if !nlp.in_domain(&y) {
+            return Err(Failure::plain(Reject::LeftDomain));
+        }
+        let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        if step <= TOL_STEP_REL * scale {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(Failure::plain(Reject::NoConvergence));
+    }
+    nlp.cost_derivatives(&y, &mut grad, &mut hess);
+    if let Err((reason, repair)) = certify(nlp, set, &rows, &lambda, &y, nlp.gradient_scale(&grad))
+    {
+        return Err(Failure {
+            reason,
+            repair,
+            y: Some(y),
+        });
+    }
+    Ok(Certified {
+        y,
+        newton_iterations: iterations,
+    })
+}
+
+/// `Σ_{σ≠0} σ_k m_k − s − ε` and its gradient (into `row`, pre-zeroed).
+fn balance_row(nlp: &Nlp, set: &ActiveSet, y: &[f64], row: &mut [f64]) -> f64 {
+    let mut value = -y[nlp.s] - nlp.epsilon;
+    row[nlp.s] -= 1.0;
+    for k in 0..nlp.n {
+        let sg = f64::from(set.sigma[k]);
+        if sg != 0.0 {
+            value += sg * nlp.mismatch(y, k);
+            for (j, v) in nlp.mismatch_grad(k) {
+                row[j] += sg * v;
+            }
+        }
+    }
+    value
+}
+
+/// The KKT conditions of the full problem at y, with the multipliers of the active rows. On
+/// failure, the change of the active set that addresses the worst violation: the most violated
+/// primal condition first, else the multiplier furthest on the wrong side.
+fn certify(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    rows: &[Row],
+    lambda: &[f64],
+    y: &[f64],
+    grad_scale: f64,
+) -> Result<(), (Reject, Option<Repair>)> {
+    let tol_d = TOL_DUAL_REL * grad_scale;
+    let primal = |repair| Err((Reject::PrimalInfeasible, repair));
+    // Primal: every inequality, the L1 balance, and the mismatch signs the active set assumed.
+    let worst = (0..nlp.ineqs.len())
+        .map(|i| (i, nlp.ineq_value(i, y)))
+        .fold((0, f64::MIN), |w, c| if c.1 > w.1 { c } else { w });
+    if worst.1 > TOL_PRIMAL {
+        return primal(Some(Repair::Add(worst.0)));
+    }
+    if set.balance {
+        for k in 0..nlp.n {
+            if f64::from(set.sigma[k]) * nlp.mismatch(y, k) < -TOL_PRIMAL {
+                return primal(Some(Repair::Pin(k)));
+            }
+        }
+    }
+    let l1: f64 = (0..nlp.n).map(|k| nlp.mismatch(y, k).abs()).sum();
+    if l1 - y[nlp.s] - nlp.epsilon > TOL_PRIMAL {
+        return primal((!set.balance).then_some(Repair::AddBalance));
+    }
+    // Dual: inequality and balance multipliers ≥ 0; the multiplier η_k of m_k = 0 must be a
+    // subgradient of ν|m_k| at 0, i.e. |η_k| ≤ ν (ν = 0 when the balance is inactive).
+    let nu = rows
+        .iter()
+        .zip(lambda)
+        .find(|(r, _)| matches!(r, Row::Balance))
+        .map_or(0.0, |(_, &l)| l);
+    let mut worst: Option<(f64, Repair)> = None;
+    for (row, &l) in rows.iter().zip(lambda) {
+        let (excess, repair) = match *row {
+            Row::Ineq(i) => (-l, Repair::Drop(i)),
+            Row::Balance => (-l, Repair::DropBalance),
+            // |η| > ν: the cost gains more from moving m_k off 0 (towards sign η) than the
+            // budget charges.
+            Row::ZeroMismatch(k) => (l.abs() - nu.max(0.0), Repair::Release(k, sign(l))),
+        };
+        if excess > tol_d && worst.as_ref().is_none_or(|w| excess > w.0) {
+            worst = Some((excess, repair));
+        }
+    }
+    match worst {
+        Some((_, repair)) => Err((Reject::DualInfeasible, Some(repair))),
+        None => Ok(()),
+    }
+}
+
+fn sign(x: f64) -> i8 {
+    if x < 0.0 { -1 } else { 1 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::params::MpcParams;
+    use super::super::problem::StepData;
+    use super::*;
+
+    /// A wrong active set (every SoC row imposed) is refused, never certified.
+    #[test]
+    fn wrong_active_set_is_refused() {
+        let prm = MpcParams::mpc_minus();
+        let d = StepData {
+            t: 0.0,
+            p_demand_kw: 30.0,
+            soc_b: 0.5,
+            v_sc: 500.0,
+            r_s_hat: 0.05,
+        };
+        let nlp = Nlp::new(&prm, &d);
+        let mut y = vec![0.0; nlp.dim];
+        y[0] = 50.0;
+        let set = ActiveSet {
+            sigma: vec![0; nlp.n],
+            balance: true,
+            // step-0 SC current at its upper bound: far from optimal for 30 kW
+            ineqs: vec![0, 1 + 2 * nlp.n],
+        };
+        assert!(solve(&nlp, &set, &y).is_err());
+    }
+}

@@ -1,0 +1,499 @@
+//! One MPC step as a smooth problem in the paper's own variables (FORMULATION.md, "Polish and
+//! warm path"): `y = (i_b, [I_ex], p_0 … p_{N−1}, s)` with the SC energy substituted
+//! (`E_k = E_0 − T_s Σ_{j<k} p_j`, `v_k = √(2000 E_k / C)`), so the cost and every constraint are
+//! explicit functions of y with exact first and second derivatives. `active_set.rs` solves its
+//! KKT conditions on a fixed active set.
+//!
+//! Units: i_b, I_ex in A; p_k, s, m_k in kW; E in kJ; v in V; the cost J in W-equivalent cost
+//! units (the same J as `Plan::evaluate`).
+
+use nalgebra::DMatrix;
+
+use super::params::{Injection, MpcParams};
+use super::problem::{StepData, cosines, sc_voltage_bounds, soc_b_bounds, v_ref};
+
+/// An inequality `g(y) ≤ 0`.
+#[derive(Debug, Clone)]
+pub enum Ineq {
+    /// `aᵀy − b ≤ 0`, a sparse.
+    Linear { a: Vec<(usize, f64)>, b: f64 },
+    /// SC current bound at step k ≥ 1 (FORMULATION.md): upper `p_k − i_lim v_k / 1000 ≤ 0`
+    /// (i_lim = i_SC,max), lower `i_lim v_k / 1000 − p_k ≤ 0` (i_lim = i_SC,min).
+    ScCurrent { k: usize, i_lim: f64, upper: bool },
+}
+
+/// The problem data of one step.
+#[derive(Debug, Clone)]
+pub struct Nlp {
+    pub n: usize,
+    /// Index of I_ex in y (optimised injection only).
+    pub iex: Option<usize>,
+    /// Index of p_0 in y; p_k is at `p0 + k`.
+    pub p0: usize,
+    /// Index of the balance slack s in y (the last one).
+    pub s: usize,
+    pub dim: usize,
+    ts: f64,
+    r_s: f64,
+    /// R_SC (1000 / v_0)²: step-0 SC loss per kW² (v_0 is data).
+    beta0: f64,
+    /// R_SC · 10⁶ / κ: the SC loss at k ≥ 1 is `alpha p_k² / E_k`.
+    alpha: f64,
+    /// κ = 2000 / C (V² per kJ): `v² = κ E`.
+    kappa: f64,
+    lambda1: f64,
+    v_ref: f64,
+    /// N λ2 (optimised injection), else 0.
+    n_lambda2: f64,
+    rho: f64,
+    pub epsilon: f64,
+    e0: f64,
+    p_d: f64,
+    /// V_b / 1000 (kW per A).
+    kb: f64,
+    c: Vec<f64>,
+    /// I_ex as data (fixed mode), else 0.
+    i_fixed: f64,
+    /// Inequalities in the order of the conic rows they correspond to (`problem.rs`): s ≥ 0, the
+    /// SC SoC band, the step-0 SC current, the SC current k ≥ 1, the battery current, the battery
+    /// SoC band, the I_ex bounds.
+    pub ineqs: Vec<Ineq>,
+}
+
+impl Nlp {
+    pub fn new(prm: &MpcParams, d: &StepData) -> Self {
+        let l = &prm.limits;
+        let n = prm.horizon;
+        let optimised = matches!(prm.injection, Injection::Optimised { .. });
+        let iex = optimised.then_some(1);
+        let p0 = if optimised { 2 } else { 1 };
+        let s = p0 + n;
+        let c = cosines(prm, d.t);
+        let i_fixed = match prm.injection {
+            Injection::Fixed { i_ex, .. } => i_ex,
+            _ => 0.0,
+        };
+        let n_lambda2 = match prm.injection {
+            Injection::Optimised { lambda2, .. } => n as f64 * lambda2,
+            _ => 0.0,
+        };
+        let kappa = 2000.0 / l.c_sc;
+        let e0 = d.v_sc * d.v_sc / kappa;
+        let ts = prm.ts;
+
+        let mut ineqs = vec![Ineq::Linear {
+            a: vec![(s, -1.0)],
+            b: 0.0,
+        }];
+        // SC SoC band: E_lo ≤ E_0 − T_s Σ_{j<k} p_j ≤ E_hi, k = 1..N.
+        let (v_lo, v_hi) = sc_voltage_bounds(prm, d.v_sc);
+        let (e_lo, e_hi) = (v_lo * v_lo / kappa, v_hi * v_hi / kappa);
+        for k in 1..=n {
+            let sum: Vec<(usize, f64)> = (0..k).map(|j| (p0 + j, -ts)).collect();
+            ineqs.push(Ineq::Linear {
+                a: sum.clone(),
+                b: e_hi - e0,
+            });
+            ineqs.push(Ineq::Linear {
+                a: sum.iter().map(|&(j, v)| (j, -v)).collect(),
+                b: e0 - e_lo,
+            });
+        }
+        // Step-0 SC current: v_0 is data.
+        ineqs.push(Ineq::Linear {
+            a: vec![(p0, 1.0)],
+            b: l.i_sc_max * d.v_sc / 1000.0,
+        });
+        ineqs.push(Ineq::Linear {
+            a: vec![(p0, -1.0)],
+            b: -l.i_sc_min * d.v_sc / 1000.0,
+        });
+        for k in 1..n {
+            ineqs.push(Ineq::ScCurrent {
+                k,
+                i_lim: l.i_sc_max,
+                upper: true,
+            });
+            ineqs.push(Ineq::ScCurrent {
+                k,
+                i_lim: l.i_sc_min,
+                upper: false,
+            });
+        }
+        // Battery current drawn, at the extreme cosines (I_ex ≥ 0).
+        let c_max = c.iter().copied().fold(f64::MIN, f64::max);
+        let c_min = c.iter().copied().fold(f64::MAX, f64::min);
+        let with_iex = |ib: f64, ie: f64| {
+            let mut a = vec![(0, ib)];
+            if let Some(j) = iex {
+                a.push((j, ie));
+            }
+            a
+        };
+        ineqs.push(Ineq::Linear {
+            a: with_iex(1.0, c_max),
+            b: l.i_b_max - i_fixed * c_max,
+        });
+        ineqs.push(Ineq::Linear {
+            a: with_iex(-1.0, -c_min),
+            b: -(l.i_b_min - i_fixed * c_min),
+        });
+        // Battery SoC band: k i_b + I_ex Σ_{j<k} c_j within the charge the band allows (A·steps).
+        let (soc_lo, soc_hi) = soc_b_bounds(prm, d.soc_b);
+        let per = 3600.0 * l.q_b_ah / ts;
+        let mut partial = 0.0;
+        for k in 1..=n {
+            partial += c[k - 1];
+            ineqs.push(Ineq::Linear {
+                a: with_iex(k as f64, partial),
+                b: (d.soc_b - soc_lo) * per - i_fixed * partial,
+            });
+            ineqs.push(Ineq::Linear {
+                a: with_iex(-(k as f64), -partial),
+                b: (soc_hi - d.soc_b) * per + i_fixed * partial,
+            });
+        }
+        if let (
+            Some(j),
+            Injection::Optimised {
+                i_ex_min, i_ex_max, ..
+            },
+        ) = (iex, &prm.injection)
+        {
+            ineqs.push(Ineq::Linear {
+                a: vec![(j, 1.0)],
+                b: *i_ex_max,
+            });
+            ineqs.push(Ineq::Linear {
+                a: vec![(j, -1.0)],
+                b: -i_ex_min,
+            });
+        }
+
+        Self {
+            n,
+            iex,
+            p0,
+            s,
+            dim: s + 1,
+            ts,
+            r_s: d.r_s_hat,
+            beta0: l.r_sc * (1000.0 / d.v_sc).powi(2),
+            alpha: l.r_sc * 1e6 / kappa,
+            kappa,
+            lambda1: prm.lambda1,
+            v_ref: v_ref(prm),
+            n_lambda2,
+            rho: prm.slack_weight_per_kw,
+            epsilon: prm.epsilon_kw,
+            e0,
+            p_d: d.p_demand_kw,
+            kb: l.v_b / 1000.0,
+            c,
+            i_fixed,
+            ineqs,
+        }
+    }
+
+    /// I_ex of y (the data value in fixed mode, 0 for MPC−).
+    pub fn i_ex(&self, y: &[f64]) -> f64 {
+        self.iex.map_or(self.i_fixed, |j| y[j])
+    }
+
+    /// Whether y is inside the domain of the cost (every E_k > 0, I_ex > 0 when optimised).
+    pub fn in_domain(&self, y: &[f64]) -> bool {
+        let mut acc = self.e0;
+        for k in 0..self.n {
+            acc -= self.ts * y[self.p0 + k];
+            if acc <= 0.0 || acc.is_nan() {
+                return false;
+            }
+        }
+        self.iex.is_none_or(|j| y[j] > 0.0) && y.iter().all(|v| v.is_finite())
+    }
+
+    /// Power mismatch m_k = P_d − V_b (i_b + I_ex c_k) / 1000 − p_k (kW).
+    pub fn mismatch(&self, y: &[f64], k: usize) -> f64 {
+        self.p_d - self.kb * (y[0] + self.i_ex(y) * self.c[k]) - y[self.p0 + k]
+    }
+
+    /// ∇m_k (m is linear in y) as sparse entries.
+    pub fn mismatch_grad(&self, k: usize) -> [(usize, f64); 3] {
+        // I_ex's entry is a harmless zero at index 0 when I_ex is not a variable.
+        let ie = self.iex.map_or((0, 0.0), |j| (j, -self.kb * self.c[k]));
+        [(0, -self.kb), ie, (self.p0 + k, -1.0)]
+    }
+
+    /// The cost J(y); y must be in the domain. (The controller reports `Plan::evaluate`'s J; this
+    /// one checks the derivatives.)
+    #[cfg(test)]
+    pub fn cost(&self, y: &[f64]) -> f64 {
+        let ie = self.i_ex(y);
+        let mut j: f64 = self
+            .c
+            .iter()
+            .map(|ck| self.r_s * (y[0] + ie * ck).powi(2))
+            .sum();
+        j += self.beta0 * y[self.p0].powi(2);
+        let mut e = self.e0;
+        for k in 1..=self.n {
+            e -= self.ts * y[self.p0 + k - 1];
+            let v = (self.kappa * e).sqrt();
+            j += self.lambda1 * (v - self.v_ref).powi(2);
+            if k < self.n {
+                j += self.alpha * y[self.p0 + k].powi(2) / e;
+            }
+        }
+        if self.iex.is_some() {
+            j += self.n_lambda2 / (ie * ie);
+        }
+        j + self.rho * y[self.s]
+    }
+
+    /// Gradient and Hessian of the cost at y (overwritten); y must be in the domain.
+    pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
+        let (n, p0, ts) = (self.n, self.p0, self.ts);
+        grad.fill(0.0);
+        hess.fill(0.0);
+        // Battery loss R̂_s Σ (i_b + I_ex c_k)².
+        let ie = self.i_ex(y);
+        for &ck in &self.c {
+            let ik = y[0] + ie * ck;
+            grad[0] += 2.0 * self.r_s * ik;
+            hess[(0, 0)] += 2.0 * self.r_s;
+            if let Some(j) = self.iex {
+                grad[j] += 2.0 * self.r_s * ik * ck;
+                hess[(0, j)] += 2.0 * self.r_s * ck;
+                hess[(j, j)] += 2.0 * self.r_s * ck * ck;
+            }
+        }
+        if let Some(j) = self.iex {
+            hess[(j, 0)] = hess[(0, j)];
+            grad[j] += -2.0 * self.n_lambda2 / ie.powi(3);
+            hess[(j, j)] += 6.0 * self.n_lambda2 / ie.powi(4);
+        }
+        // Step-0 SC loss.
+        grad[p0] += 2.0 * self.beta0 * y[p0];
+        hess[(p0, p0)] += 2.0 * self.beta0;
+        // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N.
+        // d_e[k−1] = ∂J/∂E_k, dd_e[k−1] = ∂²J/∂E_k² (through h and g).
+        let mut d_e = vec![0.0; n];
+        let mut dd_e = vec![0.0; n];
+        let mut e = self.e0;
+        for k in 1..=n {
+            e -= ts * y[p0 + k - 1];
+            let v = (self.kappa * e).sqrt();
+            d_e[k - 1] = self.lambda1 * self.kappa * (1.0 - self.v_ref / v);
+            dd_e[k - 1] = self.lambda1 * self.kappa * self.kappa * self.v_ref / (2.0 * v.powi(3));
+            if k < n {
+                let pk = y[p0 + k];
+                let a = self.alpha;
+                grad[p0 + k] += 2.0 * a * pk / e;
+                hess[(p0 + k, p0 + k)] += 2.0 * a / e;
+                d_e[k - 1] += -a * pk * pk / (e * e);
+                dd_e[k - 1] += 2.0 * a * pk * pk / e.powi(3);
+                // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
+                let cross = -2.0 * a * pk / (e * e) * (-ts);
+                for jdx in 0..k {
+                    hess[(p0 + k, p0 + jdx)] += cross;
+                    hess[(p0 + jdx, p0 + k)] += cross;
+                }
+            }
+        }
+        // Chain rule through E_k = E_0 − T_s Σ_{j<k} p_j: ∂/∂p_j = −T_s Σ_{k>j} ∂/∂E_k.
+        let mut suffix_d = 0.0;
+        let mut suffix_dd = vec![0.0; n + 1];
+        for k in (1..=n).rev() {
+            suffix_dd[k - 1] = suffix_dd[k] + dd_e[k - 1];
+        }
+        for j in (0..n).rev() {
+            suffix_d += d_e[j]; // E_{j+1} depends on p_j
+            grad[p0 + j] += -ts * suffix_d;
+        }
+        for j in 0..n {
+            for l in 0..n {
+                // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l).
+                hess[(p0 + j, p0 + l)] += ts * ts * suffix_dd[j.max(l)];
+            }
+        }
+        grad[self.s] += self.rho;
+    }
+
+    /// g(y) of inequality i.
+    pub fn ineq_value(&self, i: usize, y: &[f64]) -> f64 {
+        match &self.ineqs[i] {
+            Ineq::Linear { a, b } => a.iter().map(|&(j, v)| v * y[j]).sum::<f64>() - b,
+            Ineq::ScCurrent { k, i_lim, upper } => {
+                let v = (self.kappa * self.energy(y, *k)).max(0.0).sqrt();
+                let pk = y[self.p0 + k];
+                if *upper {
+                    pk - i_lim * v / 1000.0
+                } else {
+                    i_lim * v / 1000.0 - pk
+                }
+            }
+        }
+    }
+
+    /// ∇g_i(y) into `row` (overwritten, length dim); adds `weight · ∇²g_i(y)` to `hess`.
+    pub fn ineq_derivatives(
+        &self,
+        i: usize,
+        y: &[f64],
+        row: &mut [f64],
+        weight: f64,
+        hess: &mut DMatrix<f64>,
+    ) {
+        row.fill(0.0);
+        match &self.ineqs[i] {
+            Ineq::Linear { a, .. } => {
+                for &(j, v) in a {
+                    row[j] += v;
+                }
+            }
+            Ineq::ScCurrent { k, i_lim, upper } => {
+                let (k, sign) = (*k, if *upper { 1.0 } else { -1.0 });
+                let e = self.energy(y, k);
+                let v = (self.kappa * e).sqrt();
+                // v(E) = √(κE): v' = κ / (2v), v'' = −κ² / (4v³); ∂E_k/∂p_j = −T_s for j < k.
+                let dv = self.kappa / (2.0 * v);
+                let ddv = -self.kappa * self.kappa / (4.0 * v.powi(3));
+                let scale = -sign * i_lim / 1000.0;
+                row[self.p0 + k] = sign;
+                for j in 0..k {
+                    row[self.p0 + j] = scale * dv * (-self.ts);
+                }
+                if weight != 0.0 {
+                    let h = weight * scale * ddv * self.ts * self.ts;
+                    for j in 0..k {
+                        for l in 0..k {
+                            hess[(self.p0 + j, self.p0 + l)] += h;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// E_k (kJ), k = 1..N.
+    fn energy(&self, y: &[f64], k: usize) -> f64 {
+        self.e0 - self.ts * (0..k).map(|j| y[self.p0 + j]).sum::<f64>()
+    }
+
+    /// A scale for tolerances on the dual side: the largest cost-gradient entry (≥ 1).
+    pub fn gradient_scale(&self, grad: &[f64]) -> f64 {
+        grad.iter().fold(1.0f64, |m, g| m.max(g.abs()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup(prm: &MpcParams) -> (Nlp, Vec<f64>) {
+        let d = StepData {
+            t: 3.7,
+            p_demand_kw: 42.0,
+            soc_b: 0.6,
+            v_sc: 480.0,
+            r_s_hat: 0.05,
+        };
+        let nlp = Nlp::new(prm, &d);
+        let mut y = vec![0.0; nlp.dim];
+        y[0] = 60.0;
+        if let Some(j) = nlp.iex {
+            y[j] = 7.0;
+        }
+        for k in 0..nlp.n {
+            y[nlp.p0 + k] = 20.0 - 3.0 * k as f64;
+        }
+        y[nlp.s] = 0.3;
+        (nlp, y)
+    }
+
+    /// The cost equals `Plan::evaluate`'s objective (apart from the slack term's definition).
+    #[test]
+    fn cost_matches_plan() {
+        for prm in [
+            MpcParams::mpc_minus(),
+            MpcParams::mpc_plus_0p5hz(),
+            MpcParams::mpc_plus_0p5hz().with_fixed_injection(3.0),
+        ] {
+            let (nlp, mut y) = setup(&prm);
+            y[nlp.s] = 0.0;
+            let p: Vec<f64> = (0..nlp.n).map(|k| y[nlp.p0 + k]).collect();
+            let plan = super::super::plan::Plan::evaluate(
+                &prm,
+                3.7,
+                42.0,
+                0.6,
+                480.0,
+                0.05,
+                y[0],
+                nlp.i_ex(&y),
+                &p,
+            );
+            let ours = nlp.cost(&y) + prm.slack_weight_per_kw * plan.slack_kw;
+            assert!(
+                (ours - plan.objective).abs() <= 1e-9 * plan.objective.abs(),
+                "{ours} vs {}",
+                plan.objective
+            );
+        }
+    }
+
+    /// Analytic gradients and Hessians against central differences.
+    #[test]
+    fn derivatives_match_finite_differences() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (nlp, y) = setup(&prm);
+            let dim = nlp.dim;
+            let mut g = vec![0.0; dim];
+            let mut h = DMatrix::zeros(dim, dim);
+            nlp.cost_derivatives(&y, &mut g, &mut h);
+            let step = 1e-4;
+            for j in 0..dim {
+                let (mut yp, mut ym) = (y.clone(), y.clone());
+                yp[j] += step;
+                ym[j] -= step;
+                let fd = (nlp.cost(&yp) - nlp.cost(&ym)) / (2.0 * step);
+                assert!((fd - g[j]).abs() < 1e-5 * (1.0 + g[j].abs()), "grad {j}");
+                let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
+                let mut scratch = DMatrix::zeros(dim, dim);
+                nlp.cost_derivatives(&yp, &mut gp, &mut scratch);
+                nlp.cost_derivatives(&ym, &mut gm, &mut scratch);
+                for i in 0..dim {
+                    let fd = (gp[i] - gm[i]) / (2.0 * step);
+                    assert!(
+                        (fd - h[(i, j)]).abs() < 1e-5 * (1.0 + h[(i, j)].abs()),
+                        "H {i},{j}"
+                    );
+                }
+            }
+            for i in 0..nlp.ineqs.len() {
+                let mut row = vec![0.0; dim];
+                let mut hi = DMatrix::zeros(dim, dim);
+                nlp.ineq_derivatives(i, &y, &mut row, 1.0, &mut hi);
+                for j in 0..dim {
+                    let (mut yp, mut ym) = (y.clone(), y.clone());
+                    yp[j] += step;
+                    ym[j] -= step;
+                    let fd = (nlp.ineq_value(i, &yp) - nlp.ineq_value(i, &ym)) / (2.0 * step);
+                    assert!(
+                        (fd - row[j]).abs() < 1e-6 * (1.0 + row[j].abs()),
+                        "ineq {i} {j}"
+                    );
+                    let mut rp = vec![0.0; dim];
+                    let mut rm = vec![0.0; dim];
+                    let mut scratch = DMatrix::zeros(dim, dim);
+                    nlp.ineq_derivatives(i, &yp, &mut rp, 0.0, &mut scratch);
+                    nlp.ineq_derivatives(i, &ym, &mut rm, 0.0, &mut scratch);
+                    for l in 0..dim {
+                        let fd = (rp[l] - rm[l]) / (2.0 * step);
+                        assert!((fd - hi[(l, j)]).abs() < 1e-7 * (1.0 + hi[(l, j)].abs()));
+                    }
+                }
+            }
+        }
+    }
+}
