@@ -2,14 +2,15 @@
 //! Clarabel solve: `reset` before each): median / p99 solve time, mean iterations, how often the
 //! polish certified, rejection reasons, and the largest applied-current difference from a
 //! reference (tolerances 1e-9, polish on). A measurement to rerun when settings change, not a
-//! test: `cargo run --release -p orchestrator --example mpc_settings [preset]`.
+//! test: `cargo run --release -p orchestrator --example mpc_settings [preset] [horizon] [count]`.
 
 use std::collections::BTreeMap;
 
 use orchestrator::control::{Controller, ControllerInput, Mpc, MpcParams, Polish};
 
-fn mpc(preset: &str, tol: f64, refinement: bool, polish: bool) -> Mpc {
+fn mpc(preset: &str, horizon: usize, tol: f64, refinement: bool, polish: bool) -> Mpc {
     let mut p = MpcParams::preset(preset).expect("preset name");
+    p.horizon = horizon;
     p.solver.tol_gap_abs = tol;
     p.solver.tol_gap_rel = tol;
     p.solver.tol_feas = tol;
@@ -33,7 +34,13 @@ fn main() {
     let preset = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "mpc-plus-0.5hz".into());
-    let mut reference = mpc(&preset, 1e-9, false, true);
+    let horizon: usize = std::env::args()
+        .nth(2)
+        .map_or(10, |a| a.parse().expect("horizon"));
+    let n: usize = std::env::args()
+        .nth(3)
+        .map_or(2000, |a| a.parse().expect("count"));
+    let mut reference = mpc(&preset, horizon, 1e-9, false, true);
     let mut candidates: Vec<(String, Mpc, Stats)> = [
         (1e-8, true, false),
         (1e-8, false, false),
@@ -46,7 +53,7 @@ fn main() {
     .map(|(tol, refine, polish)| {
         (
             format!("tol {tol:.0e} refine {refine} polish {polish}"),
-            mpc(&preset, tol, refine, polish),
+            mpc(&preset, horizon, tol, refine, polish),
             Stats::default(),
         )
     })
@@ -58,7 +65,6 @@ fn main() {
             .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let n = 2000;
     for k in 0..n {
         let input = ControllerInput {
             t: 2000.0 * uniform(),
@@ -91,7 +97,7 @@ fn main() {
                 .max((got.command.i_sc - want.command.i_sc).abs());
         }
     }
-    println!("{preset}, {n} cold instances; reference: tol 1e-9, polish on");
+    println!("{preset}, N = {horizon}, {n} cold instances; reference: tol 1e-9, polish on");
     println!(
         "{:<36} {:>9} {:>8} {:>6} {:>9} {:>10}  rejected",
         "settings", "median µs", "p99 µs", "iters", "certified", "max ΔA"

@@ -152,8 +152,9 @@ const TOL_PRIMAL: f64 = 1e-7;
 /// (the cost curvature in i_b is ≈ 1 W/A²), so this bounds the error of a certified point to
 /// ≈ 1e-5 A.
 const TOL_DUAL_REL: f64 = 1e-9;
-/// Newton stops when the step is below this (relative to max(1, |y|∞)).
-const TOL_STEP_REL: f64 = 1e-12;
+/// Newton stops when the step is below this (relative to max(1, |y|∞)); convergence is quadratic,
+/// so the point is then exact to ~1e-20 relative and one more solve would only confirm it.
+const TOL_STEP_REL: f64 = 1e-10;
 
 /// One constraint row of the equality system.
 enum Row {
@@ -229,7 +230,7 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
         for r in 0..m {
             rhs[dim + r] = -cval[r];
         }
-        let lu = kkt.full_piv_lu();
+        let lu = kkt.lu();
         // Relative pivot check: an exactly singular matrix is rare in floating point.
         let diag = lu.u().diagonal();
         let (pmax, pmin) = diag.iter().fold((0.0f64, f64::MAX), |(hi, lo), v| {

@@ -397,13 +397,13 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let _ = writeln!(m, "\n## Energy per arm\n");
     let _ = writeln!(
         m,
-        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for x in &s.arms {
         let en = &x.energy;
         let _ = writeln!(
             m,
-            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {:.0} / {:.0} | {} | {:.1} | {} |",
+            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {:.0} / {:.0} | {:.1} | {} | {} | {:.1} | {} |",
             x.name,
             x.duration_s,
             en.internal_kj,
@@ -416,6 +416,8 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             en.soc_sc_end,
             x.solver.median_solve_us,
             x.solver.p99_solve_us,
+            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
+            x.solver.polish_rejected,
             x.solver.fallbacks,
             x.wall_time_s,
             x.error.clone().unwrap_or_default()

@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::control::{Controller, Decision, Fallback, Mpc, MpcParams};
+use crate::control::{Controller, Decision, Fallback, Mpc, MpcParams, Polish, SolvePath};
 use crate::estimation::{
     Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, MultiScaleEkf,
     SequentialEstimator,
@@ -107,6 +107,10 @@ pub struct Sample {
     pub q_hat_ah: f64,
     pub voltage_error_v: f64,
     pub solver_status: String,
+    /// `warm_active_set` (previous step's active set, certified) or `clarabel`.
+    pub solve_path: String,
+    /// KKT polish after Clarabel / the warm solve: `certified`, `rejected_<reason>`, `not_run`.
+    pub polish: String,
     pub iterations: u32,
     pub solve_time_us: f64,
     pub fallback: String,
@@ -173,6 +177,14 @@ fn fallback_name(d: &Decision) -> String {
         None => String::new(),
         Some(Fallback::PreviousPlanShifted { steps }) => format!("previous_plan_shifted_{steps}"),
         Some(Fallback::RuleBasedSplit) => "rule_based_split".into(),
+    }
+}
+
+fn polish_name(d: &Decision) -> String {
+    match d.diagnostics.polish {
+        Polish::NotRun => "not_run".into(),
+        Polish::Certified { .. } => "certified".into(),
+        Polish::Rejected { reason } => format!("rejected_{reason:?}").to_lowercase(),
     }
 }
 
@@ -360,6 +372,11 @@ fn run_loop(
             q_hat_ah: e.map_or(f64::NAN, |e| e.q_hat_ah),
             voltage_error_v: e.map_or(f64::NAN, |e| e.voltage_error_v),
             solver_status: format!("{:?}", decision.diagnostics.status),
+            solve_path: match decision.diagnostics.path {
+                SolvePath::WarmActiveSet => "warm_active_set".into(),
+                SolvePath::Clarabel => "clarabel".into(),
+            },
+            polish: polish_name(&decision),
             iterations: decision.diagnostics.iterations,
             solve_time_us: decision.diagnostics.solve_time_us,
             fallback: fallback_name(&decision),
