@@ -181,11 +181,11 @@ fn sequence_report() {
     let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
     let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
     println!(
-        "\nManhattan cycle ({:.0} s), per-step solve time, warm active set on vs off (same inputs)",
+        "\nManhattan cycle ({:.0} s; N > 10: first 300 s), per-step solve time, warm active set on vs off (same inputs)",
         demand.duration()
     );
     println!(
-        "{:<14} {:>6} {:>9} {:>11} {:>9} {:>11} {:>9} {:>8} {:>10}",
+        "{:<16} {:>6} {:>9} {:>11} {:>9} {:>11} {:>9} {:>8} {:>10}",
         "config",
         "steps",
         "warm hit",
@@ -196,10 +196,18 @@ fn sequence_report() {
         "ratio",
         "max ΔA"
     );
+    let long = |n: usize| {
+        let mut p = MpcParams::mpc_plus_0p5hz();
+        p.horizon = n;
+        p
+    };
     for (name, p) in [
         ("MPC-", MpcParams::mpc_minus()),
         ("MPC+0.5Hz", MpcParams::mpc_plus_0p5hz()),
         ("MPC+0.05Hz", MpcParams::mpc_plus_0p05hz()),
+        ("MPC+0.5Hz/N=20", long(20)),
+        ("MPC+0.5Hz/N=50", long(50)),
+        ("MPC+0.5Hz/N=100", long(100)),
     ] {
         let mut warm = Mpc::new(p.clone()).expect("preset");
         let mut cold_p = p.clone();
@@ -209,7 +217,13 @@ fn sequence_report() {
             soc_b: 0.6,
             e_sc_kj: p.limits.c_sc * (0.9 * p.limits.v_sc_max).powi(2) / 2000.0,
         };
-        let steps = (demand.duration() / p.ts) as usize;
+        // long horizons: the first 300 s only (the table is about the per-step cost)
+        let span = if p.horizon > 10 {
+            300.0
+        } else {
+            demand.duration()
+        };
+        let steps = (span / p.ts) as usize;
         let (mut tw, mut tc, mut hits, mut max_diff) = (Vec::new(), Vec::new(), 0, 0.0f64);
         for k in 0..steps {
             let inp = state.input(k as f64 * p.ts, &demand, p.limits.c_sc);
@@ -231,7 +245,7 @@ fn sequence_report() {
         tw.sort_by(f64::total_cmp);
         tc.sort_by(f64::total_cmp);
         println!(
-            "{name:<14} {steps:>6} {:>8.1}% {:>11.1} {:>9.1} {:>11.1} {:>9.1} {:>8.2} {:>10.1e}",
+            "{name:<16} {steps:>6} {:>8.1}% {:>11.1} {:>9.1} {:>11.1} {:>9.1} {:>8.2} {:>10.1e}",
             100.0 * hits as f64 / steps as f64,
             percentile(&tw, 0.5),
             percentile(&tw, 0.99),

@@ -156,10 +156,8 @@ const TOL_DUAL_REL: f64 = 1e-9;
 /// so the point is then exact to ~1e-20 relative and one more solve would only confirm it.
 const TOL_STEP_REL: f64 = 1e-10;
 
-/// One constraint row of the equality system.
+/// One constraint row of the equality system (the pinned mismatches m_k = 0 are eliminated).
 enum Row {
-    /// m_k = 0 (σ_k = 0).
-    ZeroMismatch(usize),
     /// Σ σ_k m_k − s − ε = 0.
     Balance,
     /// g_i(y) = 0 for an active inequality.
@@ -167,24 +165,54 @@ enum Row {
 }
 
 /// Solve the KKT conditions on `set` from `y0` and certify the result.
+///
+/// The pinned mismatches (σ_k = 0) are eliminated rather than carried as rows: m_k = 0 fixes
+/// `p_k = P_d − V_b (i_b + I_ex c_k) / 1000`, an affine function of the other variables, so
+/// `y = T u` with u the remaining variables, and Newton works on `[TᵀHT (JT)ᵀ; JT 0]`. Most steps
+/// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
+/// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
 pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
     let dim = nlp.dim;
-    let mut rows: Vec<Row> = Vec::with_capacity(nlp.n + 1 + set.ineqs.len());
-    rows.extend(
-        (0..nlp.n)
-            .filter(|&k| set.sigma[k] == 0)
-            .map(Row::ZeroMismatch),
-    );
+    let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
+    let mut column = vec![usize::MAX; dim];
+    let mut free = Vec::with_capacity(dim);
+    for (j, col) in column.iter_mut().enumerate() {
+        let is_pinned = (nlp.p0..nlp.p0 + nlp.n).contains(&j) && set.sigma[j - nlp.p0] == 0;
+        if !is_pinned {
+            *col = free.len();
+            free.push(j);
+        }
+    }
+    let d = free.len();
+    let mut t = DMatrix::zeros(dim, d);
+    for (c, &j) in free.iter().enumerate() {
+        t[(j, c)] = 1.0;
+    }
+    for &k in &pinned {
+        for (j, v) in nlp.mismatch_grad(k) {
+            if j != nlp.p0 + k {
+                // p_k = p_k + m_k(y): ∂p_k/∂y_j = ∂m_k/∂y_j for the free j.
+                t[(nlp.p0 + k, column[j])] += v;
+            }
+        }
+    }
+    let mut rows: Vec<Row> = Vec::with_capacity(1 + set.ineqs.len());
     if set.balance {
         rows.push(Row::Balance);
     }
     rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
     let m = rows.len();
-    if m > dim {
+    if m > d {
         return Err(Failure::plain(Reject::Singular));
     }
+    let pin = |y: &mut [f64]| {
+        for &k in &pinned {
+            y[nlp.p0 + k] += nlp.mismatch(y, k);
+        }
+    };
 
     let mut y = y0.to_vec();
+    pin(&mut y);
     if !nlp.in_domain(&y) {
         return Err(Failure::plain(Reject::LeftDomain));
     }
@@ -193,42 +221,26 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
     let mut jac = DMatrix::zeros(m, dim);
     let mut cval = vec![0.0; m];
     let mut lambda = vec![0.0; m];
-    let mut row_buf = vec![0.0; dim];
     let mut iterations = 0;
     let mut converged = false;
     while iterations < MAX_NEWTON {
         iterations += 1;
         nlp.cost_derivatives(&y, &mut grad, &mut hess);
-        for (r, row) in rows.iter().enumerate() {
-            row_buf.fill(0.0);
-            cval[r] = match *row {
-                Row::ZeroMismatch(k) => {
-                    for (j, v) in nlp.mismatch_grad(k) {
-                        row_buf[j] += v;
-                    }
-                    nlp.mismatch(&y, k)
-                }
-                Row::Balance => balance_row(nlp, set, &y, &mut row_buf),
-                Row::Ineq(i) => {
-                    // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
-                    nlp.ineq_derivatives(i, &y, &mut row_buf, lambda[r], &mut hess);
-                    nlp.ineq_value(i, &y)
-                }
-            };
-            for j in 0..dim {
-                jac[(r, j)] = row_buf[j];
-            }
-        }
-        let mut kkt = DMatrix::zeros(dim + m, dim + m);
-        kkt.view_mut((0, 0), (dim, dim)).copy_from(&hess);
-        kkt.view_mut((dim, 0), (m, dim)).copy_from(&jac);
-        kkt.view_mut((0, dim), (dim, m)).copy_from(&jac.transpose());
-        let mut rhs = nalgebra::DVector::zeros(dim + m);
-        for j in 0..dim {
-            rhs[j] = -grad[j];
+        // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
+        fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
+        let h_u = t.transpose() * &hess * &t;
+        let j_u = &jac * &t;
+        let g_u = t.transpose() * nalgebra::DVector::from_column_slice(&grad);
+        let mut kkt = DMatrix::zeros(d + m, d + m);
+        kkt.view_mut((0, 0), (d, d)).copy_from(&h_u);
+        kkt.view_mut((d, 0), (m, d)).copy_from(&j_u);
+        kkt.view_mut((0, d), (d, m)).copy_from(&j_u.transpose());
+        let mut rhs = nalgebra::DVector::zeros(d + m);
+        for c in 0..d {
+            rhs[c] = -g_u[c];
         }
         for r in 0..m {
-            rhs[dim + r] = -cval[r];
+            rhs[d + r] = -cval[r];
         }
         let lu = kkt.lu();
         // Relative pivot check: an exactly singular matrix is rare in floating point.
@@ -239,13 +251,14 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
         let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
             return Err(Failure::plain(Reject::Singular));
         };
-        let mut step = 0.0f64;
+        let dy = &t * sol.rows(0, d);
+        let step = dy.amax();
         for j in 0..dim {
-            y[j] += sol[j];
-            step = step.max(sol[j].abs());
+            y[j] += dy[j];
         }
+        pin(&mut y); // exact already (the map is affine); removes rounding drift
         for r in 0..m {
-            lambda[r] = sol[dim + r];
+            lambda[r] = sol[d + r];
         }
         if !nlp.in_domain(&y) {
             return Err(Failure::plain(Reject::LeftDomain));
@@ -260,8 +273,19 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
         return Err(Failure::plain(Reject::NoConvergence));
     }
     nlp.cost_derivatives(&y, &mut grad, &mut hess);
-    if let Err((reason, repair)) = certify(nlp, set, &rows, &lambda, &y, nlp.gradient_scale(&grad))
-    {
+    fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
+    let residual = nalgebra::DVector::from_column_slice(&grad)
+        + jac.transpose() * nalgebra::DVector::from_column_slice(&lambda);
+    let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
+    if let Err((reason, repair)) = certify(
+        nlp,
+        set,
+        &rows,
+        &lambda,
+        (&pinned, &etas),
+        &y,
+        nlp.gradient_scale(&grad),
+    ) {
         return Err(Failure {
             reason,
             repair,
@@ -272,6 +296,35 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
         y,
         newton_iterations: iterations,
     })
+}
+
+/// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of the
+/// nonlinear rows to `hess`.
+#[allow(clippy::too_many_arguments)]
+fn fill_rows(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    rows: &[Row],
+    y: &[f64],
+    lambda: &[f64],
+    jac: &mut DMatrix<f64>,
+    cval: &mut [f64],
+    hess: &mut DMatrix<f64>,
+) {
+    let mut row_buf = vec![0.0; nlp.dim];
+    for (r, row) in rows.iter().enumerate() {
+        row_buf.fill(0.0);
+        cval[r] = match *row {
+            Row::Balance => balance_row(nlp, set, y, &mut row_buf),
+            Row::Ineq(i) => {
+                nlp.ineq_derivatives(i, y, &mut row_buf, lambda[r], hess);
+                nlp.ineq_value(i, y)
+            }
+        };
+        for (j, v) in row_buf.iter().enumerate() {
+            jac[(r, j)] = *v;
+        }
+    }
 }
 
 /// `Σ_{σ≠0} σ_k m_k − s − ε` and its gradient (into `row`, pre-zeroed).
@@ -298,6 +351,7 @@ fn certify(
     set: &ActiveSet,
     rows: &[Row],
     lambda: &[f64],
+    (pinned, etas): (&[usize], &[f64]),
     y: &[f64],
     grad_scale: f64,
 ) -> Result<(), (Reject, Option<Repair>)> {
@@ -328,15 +382,18 @@ fn certify(
         .zip(lambda)
         .find(|(r, _)| matches!(r, Row::Balance))
         .map_or(0.0, |(_, &l)| l);
+    let rows = rows.iter().zip(lambda).map(|(row, &l)| match *row {
+        Row::Ineq(i) => (-l, Repair::Drop(i)),
+        Row::Balance => (-l, Repair::DropBalance),
+    });
+    // |η| > ν: the cost gains more from moving m_k off 0 (towards sign η) than the budget
+    // charges.
+    let pins = pinned
+        .iter()
+        .zip(etas)
+        .map(|(&k, &eta)| (eta.abs() - nu.max(0.0), Repair::Release(k, sign(eta))));
     let mut worst: Option<(f64, Repair)> = None;
-    for (row, &l) in rows.iter().zip(lambda) {
-        let (excess, repair) = match *row {
-            Row::Ineq(i) => (-l, Repair::Drop(i)),
-            Row::Balance => (-l, Repair::DropBalance),
-            // |η| > ν: the cost gains more from moving m_k off 0 (towards sign η) than the
-            // budget charges.
-            Row::ZeroMismatch(k) => (l.abs() - nu.max(0.0), Repair::Release(k, sign(l))),
-        };
+    for (excess, repair) in rows.chain(pins) {
         if excess > tol_d && worst.as_ref().is_none_or(|w| excess > w.0) {
             worst = Some((excess, repair));
         }
