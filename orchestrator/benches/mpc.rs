@@ -86,14 +86,26 @@ fn percentile_report() {
             fallbacks
         );
         if p.horizon == 10 {
-            ipopt_ratio(&name, &p, &cases[..100], percentile(&times, 0.5));
+            ipopt_ratio(
+                &name,
+                &p,
+                &cases[..100],
+                "Clarabel + polish",
+                percentile(&times, 0.5),
+            );
         }
     }
     println!();
 }
 
 /// Run the NLP check on the same problems and print IPOPT's median time and the ratio.
-fn ipopt_ratio(name: &str, p: &MpcParams, cases: &[ControllerInput], clarabel_median_us: f64) {
+fn ipopt_ratio(
+    name: &str,
+    p: &MpcParams,
+    cases: &[ControllerInput],
+    ours: &str,
+    ours_median_us: f64,
+) {
     let Some(py) = std::env::var_os("HESS_PYTHON") else {
         println!("    (IPOPT ratio not measured: HESS_PYTHON is not set)");
         return;
@@ -147,9 +159,10 @@ fn ipopt_ratio(name: &str, p: &MpcParams, cases: &[ControllerInput], clarabel_me
     t.sort_by(f64::total_cmp);
     let med_us = percentile(&t, 0.5) * 1e6;
     println!(
-        "    {name}: IPOPT median {med_us:.0} µs, p99 {:.0} µs → Clarabel is {:.1}× faster (median)",
+        "    {name}: IPOPT median {med_us:.0} µs, p99 {:.0} µs on {} of these problems → {ours} is {:.1}× faster (median)",
         percentile(&t, 0.99) * 1e6,
-        med_us / clarabel_median_us
+        cases.len(),
+        med_us / ours_median_us
     );
 }
 
@@ -225,8 +238,10 @@ fn sequence_report() {
         };
         let steps = (span / p.ts) as usize;
         let (mut tw, mut tc, mut hits, mut max_diff) = (Vec::new(), Vec::new(), 0, 0.0f64);
+        let mut seen = Vec::with_capacity(steps);
         for k in 0..steps {
             let inp = state.input(k as f64 * p.ts, &demand, p.limits.c_sc);
+            seen.push(inp);
             let (a, b) = if k % 2 == 0 {
                 let a = warm.step(&inp).expect("valid input");
                 (a, cold.step(&inp).expect("valid input"))
@@ -254,6 +269,10 @@ fn sequence_report() {
             percentile(&tw, 0.5) / percentile(&tc, 0.5),
             max_diff
         );
+        if p.horizon == 10 {
+            let sample: Vec<ControllerInput> = seen.iter().step_by(steps / 100).copied().collect();
+            ipopt_ratio(name, &p, &sample, "the warm path", percentile(&tw, 0.5));
+        }
     }
     println!();
 }
