@@ -437,3 +437,108 @@ impl Controller for Mpc {
         self.solve(input).map(|(decision, _)| decision)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::ControllerInput;
+
+    /// SplitMix64, for test cases.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+    }
+
+    /// The certificate never accepts a point that is not the optimum: on random instances, the
+    /// optimal active set (from a cold solve + polish) perturbed by one to three random changes,
+    /// and fully random sets, are either rejected or certified at the cold optimum.
+    #[test]
+    fn a_certified_point_is_the_optimum_whatever_the_active_set() {
+        let mut rng = Rng(7);
+        let (mut certified_other, mut tried) = (0, 0);
+        for prm in [
+            MpcParams::mpc_minus(),
+            MpcParams::mpc_plus_0p5hz(),
+            MpcParams::mpc_plus_0p05hz(),
+        ] {
+            let mut mpc = Mpc::new(prm.clone()).expect("controller");
+            for _ in 0..60 {
+                let inp = ControllerInput {
+                    t: rng.uniform(0.0, 2000.0),
+                    p_demand_kw: rng.uniform(-120.0, 180.0),
+                    soc_b: rng.uniform(0.2, 0.9),
+                    v_sc: rng.uniform(300.0, 620.0),
+                    r_s_hat: rng.uniform(0.02, 0.1),
+                };
+                mpc.reset();
+                let (dec, plan) = mpc.solve(&inp).expect("valid input");
+                assert!(matches!(dec.diagnostics.polish, Polish::Certified { .. }));
+                let plan = plan.expect("plan");
+                let best = mpc.warm.clone().expect("certified set").set;
+                let d = StepData {
+                    t: inp.t,
+                    p_demand_kw: inp.p_demand_kw,
+                    soc_b: inp.soc_b,
+                    v_sc: inp.v_sc,
+                    r_s_hat: inp.r_s_hat,
+                };
+                let nlp = Nlp::new(&prm, &d);
+                let n_ineq = nlp.ineqs.len();
+                for trial in 0..30 {
+                    let mut set = best.clone();
+                    if trial < 20 {
+                        for _ in 0..=rng.below(3) {
+                            match rng.below(4) {
+                                0 => set.sigma[rng.below(nlp.n)] = rng.below(3) as i8 - 1,
+                                1 => set.balance = !set.balance,
+                                2 => set.apply(active_set::Repair::Add(rng.below(n_ineq))),
+                                _ if !set.ineqs.is_empty() => {
+                                    let i = set.ineqs[rng.below(set.ineqs.len())];
+                                    set.apply(active_set::Repair::Drop(i));
+                                }
+                                _ => {}
+                            }
+                        }
+                    } else {
+                        set.sigma = (0..nlp.n).map(|_| rng.below(3) as i8 - 1).collect();
+                        set.balance = rng.below(2) == 0;
+                        set.ineqs = vec![0];
+                        set.apply(active_set::Repair::Add(rng.below(n_ineq)));
+                    }
+                    let mut y0 = vec![0.0; nlp.dim];
+                    y0[0] = rng.uniform(-100.0, 100.0);
+                    if let Some(j) = nlp.iex {
+                        y0[j] = 7.5;
+                    }
+                    tried += 1;
+                    if let Ok(cert) = active_set::solve(&nlp, &set, &y0) {
+                        let (i_b, p0) = (cert.y[0], cert.y[nlp.p0]);
+                        assert!(
+                            (i_b - plan.i_b).abs() <= 1e-5 && (p0 - plan.p_sc_kw[0]).abs() <= 1e-5,
+                            "{inp:?}: set {set:?} certified i_b {i_b}, p_0 {p0}; optimum {} {}",
+                            plan.i_b,
+                            plan.p_sc_kw[0]
+                        );
+                        certified_other += usize::from(set != best);
+                    }
+                }
+            }
+        }
+        // Some perturbed sets are still optimal (a weakly active row added or dropped): they
+        // must land on the same point, which is what was checked above.
+        println!("{tried} sets tried, {certified_other} other than the optimal one certified");
+        assert!(tried >= 5000);
+    }
+}
