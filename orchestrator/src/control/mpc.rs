@@ -443,21 +443,14 @@ mod tests {
     use super::*;
     use crate::control::ControllerInput;
 
-    /// SplitMix64, for test cases.
-    struct Rng(u64);
+    /// Uniform draws from the plant's seeded generator (a dev-dependency), for test cases.
+    struct Rng(hess_plant::physics::NoiseRng);
     impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
         fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+            lo + (hi - lo) * (self.0.next_u64() >> 11) as f64 / (1u64 << 53) as f64
         }
         fn below(&mut self, n: usize) -> usize {
-            (self.next() % n as u64) as usize
+            (self.0.next_u64() % n as u64) as usize
         }
     }
 
@@ -466,7 +459,7 @@ mod tests {
     /// and fully random sets, are either rejected or certified at the cold optimum.
     #[test]
     fn a_certified_point_is_the_optimum_whatever_the_active_set() {
-        let mut rng = Rng(7);
+        let mut rng = Rng(hess_plant::physics::NoiseRng::new(7));
         let (mut certified_other, mut tried) = (0, 0);
         for prm in [
             MpcParams::mpc_minus(),
