@@ -5,10 +5,11 @@
 //! *all* the KKT conditions of the full problem (primal feasibility of every constraint, signs of
 //! the multipliers, the subgradient of the L1 balance). The problem is convex (FORMULATION.md), so
 //! a point that passes is the global optimum, whatever produced the guess. Two producers:
-//! - the polish: the active set read off Clarabel's solution (complementarity `z > s`), which
-//!   turns an interior-point answer (≈1e-4 A from the optimum: the cost is flat in i_b) into the
-//!   exact vertex of the active set;
-//! - the warm path: the previous step's certified active set, tried before Clarabel runs at all.
+//! - the polish: the active set read off Clarabel's solution (complementarity, `slack < τ·dual`),
+//!   which turns an interior-point answer (≈1e-4 A from the optimum: the cost is flat in i_b)
+//!   into the exact vertex of the active set;
+//! - the warm path: the previous step's certified active set, tried before Clarabel runs at all,
+//!   and repaired along the failed certificates ([`Repair`]).
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -60,6 +61,45 @@ pub enum Repair {
 }
 
 impl ActiveSet {
+    /// The active set of an interior-point solution of the conic program, from the
+    /// complementarity of its nonnegative block (`slack`, `dual`: rows in `problem.rs` order:
+    /// 2N mismatch rows, the balance row, then one row per [`Nlp::ineqs`] entry). A row is active
+    /// when `slack < tau · dual`. Near the end of the interior-point path slack·dual ≈ μ for every
+    /// row, so active rows have slack/dual ≈ μ/dual² and inactive ones ≈ slack²/μ; `tau` = 1 is
+    /// the usual split, a smaller one marks fewer rows active (primal and dual units differ).
+    pub fn from_complementarity(
+        n: usize,
+        slack: &[f64],
+        dual: &[f64],
+        mismatch: &[f64],
+        tau: f64,
+    ) -> Self {
+        let active = |r: usize| slack[r] < tau * dual[r];
+        let sigma = (0..n)
+            .map(|k| match (active(2 * k), active(2 * k + 1)) {
+                (true, true) => 0,
+                (true, false) => 1,
+                (false, true) => -1,
+                // |m_k| < a_k: only possible with the balance inactive; the sign is then free.
+                (false, false) => {
+                    if mismatch[k] < 0.0 {
+                        -1
+                    } else {
+                        1
+                    }
+                }
+            })
+            .collect();
+        Self {
+            sigma,
+            balance: active(2 * n),
+            ineqs: (2 * n + 1..slack.len())
+                .filter(|&r| active(r))
+                .map(|r| r - (2 * n + 1))
+                .collect(),
+        }
+    }
+
     /// Apply a repair (keeps `ineqs` sorted).
     pub fn apply(&mut self, repair: Repair) {
         match repair {
@@ -101,47 +141,6 @@ impl Failure {
 pub struct Certified {
     pub y: Vec<f64>,
     pub newton_iterations: u32,
-}
-
-impl ActiveSet {
-    /// The active set of an interior-point solution of the conic program, from the
-    /// complementarity of its nonnegative block (`slack`, `dual`: rows in `problem.rs` order:
-    /// 2N mismatch rows, the balance row, then one row per [`Nlp::ineqs`] entry). A row is active
-    /// when `slack < tau · dual`. Near the end of the interior-point path slack·dual ≈ μ for every
-    /// row, so active rows have slack/dual ≈ μ/dual² and inactive ones ≈ slack²/μ; `tau` = 1 is
-    /// the usual split, a smaller one marks fewer rows active (primal and dual units differ).
-    pub fn from_complementarity(
-        n: usize,
-        slack: &[f64],
-        dual: &[f64],
-        mismatch: &[f64],
-        tau: f64,
-    ) -> Self {
-        let active = |r: usize| slack[r] < tau * dual[r];
-        let sigma = (0..n)
-            .map(|k| match (active(2 * k), active(2 * k + 1)) {
-                (true, true) => 0,
-                (true, false) => 1,
-                (false, true) => -1,
-                // |m_k| < a_k: only possible with the balance inactive; the sign is then free.
-                (false, false) => {
-                    if mismatch[k] < 0.0 {
-                        -1
-                    } else {
-                        1
-                    }
-                }
-            })
-            .collect();
-        Self {
-            sigma,
-            balance: active(2 * n),
-            ineqs: (2 * n + 1..slack.len())
-                .filter(|&r| active(r))
-                .map(|r| r - (2 * n + 1))
-                .collect(),
-        }
-    }
 }
 
 const MAX_NEWTON: u32 = 12;

@@ -150,9 +150,10 @@ impl Mpc {
 
     /// Solve one step and return the full plan with the decision (None plan on fallback).
     ///
-    /// Order: (1) the warm path, if the previous step left a certified active set: one KKT
-    /// solve, accepted only if it passes the full KKT check; (2) Clarabel, then the polish of
-    /// its solution on the active set it identifies; (3) the fallbacks.
+    /// Order: (1) the warm path, if the previous step left a certified active set: a KKT solve
+    /// on it (repaired up to `MAX_REPAIRS` times), accepted only if it passes the full KKT
+    /// check; (2) Clarabel, then the polish of its solution on the active set it identifies;
+    /// (3) the fallbacks.
     pub fn solve(
         &mut self,
         input: &ControllerInput,
