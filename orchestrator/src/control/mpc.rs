@@ -255,10 +255,16 @@ impl Mpc {
     /// Polish Clarabel's solution y0: KKT solves on the active sets read off its complementarity
     /// at decreasing thresholds (each distinct set tried once); the first certified one wins.
     fn polish(&self, nlp: &Nlp, y0: Vec<f64>) -> (Vec<f64>, Option<ActiveSet>, Polish) {
+        // Clarabel's nonnegative block, and the mismatches at its solution (for the sign of
+        // steps whose two mismatch rows are both inactive).
+        let sol = &self.solver.solution;
+        let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
+        let (slack, dual) = (&sol.s[nn.clone()], &sol.z[nn]);
+        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(&y0, k)).collect();
         let mut tried: Vec<ActiveSet> = Vec::new();
         let mut first_reason = None;
         for tau in POLISH_THRESHOLDS {
-            let set = self.conic_active_set(nlp, &y0, tau);
+            let set = ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau);
             if tried.contains(&set) {
                 continue;
             }
@@ -296,14 +302,6 @@ impl Mpc {
         }
         y[nlp.s] = (S_S * x[lay.s]).max(0.0);
         nlp.in_domain(&y).then_some(y)
-    }
-
-    /// The active set of Clarabel's solution (its nonnegative block).
-    fn conic_active_set(&self, nlp: &Nlp, y: &[f64], tau: f64) -> ActiveSet {
-        let sol = &self.solver.solution;
-        let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
-        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(y, k)).collect();
-        ActiveSet::from_complementarity(nlp.n, &sol.s[nn.clone()], &sol.z[nn], &mismatch, tau)
     }
 
     /// Turn a solution y into a plan and a bounded command; keep it (and its certified active

@@ -227,27 +227,31 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let row = |m: &mut String, what: &str, paper: String, ours: String, diff: String| {
         let _ = writeln!(m, "| {what} | {paper} | {ours} | {diff} |");
     };
-    row(
-        &mut m,
-        "HESS energy, MPC− (kJ, one cycle)",
-        format!("{:.2}", paper::ENERGY_MPC_MINUS_KJ),
-        format!("{:.2}", e("mpc-minus")),
-        pct(e("mpc-minus"), paper::ENERGY_MPC_MINUS_KJ),
-    );
-    row(
-        &mut m,
-        "HESS energy, MPC+ 0.5 Hz (kJ)",
-        format!("{:.2}", paper::ENERGY_MPC_PLUS_0P5_KJ),
-        format!("{:.2}", e("mpc-plus-0.5hz")),
-        pct(e("mpc-plus-0.5hz"), paper::ENERGY_MPC_PLUS_0P5_KJ),
-    );
-    row(
-        &mut m,
-        "HESS energy, MPC+ 0.05 Hz (kJ)",
-        format!("{:.2}", paper::ENERGY_MPC_PLUS_0P05_KJ),
-        format!("{:.2}", e("mpc-plus-0.05hz")),
-        pct(e("mpc-plus-0.05hz"), paper::ENERGY_MPC_PLUS_0P05_KJ),
-    );
+    for (what, arm, paper_kj) in [
+        (
+            "HESS energy, MPC− (kJ, one cycle)",
+            "mpc-minus",
+            paper::ENERGY_MPC_MINUS_KJ,
+        ),
+        (
+            "HESS energy, MPC+ 0.5 Hz (kJ)",
+            "mpc-plus-0.5hz",
+            paper::ENERGY_MPC_PLUS_0P5_KJ,
+        ),
+        (
+            "HESS energy, MPC+ 0.05 Hz (kJ)",
+            "mpc-plus-0.05hz",
+            paper::ENERGY_MPC_PLUS_0P05_KJ,
+        ),
+    ] {
+        row(
+            &mut m,
+            what,
+            format!("{paper_kj:.2}"),
+            format!("{:.2}", e(arm)),
+            pct(e(arm), paper_kj),
+        );
+    }
     row(
         &mut m,
         "energy increase MPC+ 0.5 Hz vs MPC−",
