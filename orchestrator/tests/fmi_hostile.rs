@@ -4,6 +4,8 @@
 //! not a zip, no model description, malformed XML, FMI 1.0/3.0, missing binary or symbol, GUID
 //! mismatch, `../` and absolute entry names, symbolic links, the size cap.)
 
+#[path = "../../tests/src/seed.rs"]
+mod seed;
 #[path = "fixtures/support.rs"]
 mod support;
 
@@ -13,7 +15,6 @@ use orchestrator::fmi::Fmu;
 use orchestrator::fmi::archive::extract_with_limit;
 use orchestrator::fmi::model_description::parse;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
 use support::*;
 
 fn plant_xml() -> String {
@@ -195,11 +196,7 @@ fn the_parser_survives_arbitrary_and_mutated_text() {
         "the real model description parses"
     );
     let len = original.len();
-    let mut runner = TestRunner::new(Config {
-        cases: 3000,
-        failure_persistence: None,
-        ..Config::default()
-    });
+    let mut runner = seed::seeded_runner("model_description_parser_fuzz", 0x0000_0A11, 3000);
     let mut accepted = 0usize;
     let mut refused = 0usize;
     let counts = std::cell::Cell::new((0usize, 0usize));

@@ -1,6 +1,9 @@
 //! Behaviour of the Clarabel MPC: constraints at the solution, the injected line in a closed
 //! loop, infeasible demand, SC at its SoC limits, rejected input, determinism, fallbacks, CLI.
 
+#[path = "../../tests/src/seed.rs"]
+mod seed;
+
 use orchestrator::control::{
     ControlError, Controller, ControllerInput, Decision, Fallback, Mpc, MpcParams, Polish,
     SolvePath, SolveStatus,
@@ -27,7 +30,7 @@ fn presets() -> Vec<(&'static str, MpcParams)> {
 
 #[test]
 fn constraints_hold_at_the_solution() {
-    let mut seed = 12345u64;
+    let mut seed = seed::test_seed("constraints_hold_at_the_solution", 12345);
     let mut uniform = |lo: f64, hi: f64| {
         seed = seed
             .wrapping_mul(6364136223846793005)

@@ -15,7 +15,9 @@
 //!   (0 or 1e-30 ≤ |x| ≤ 1e30). Beyond that, IEEE overflow is legitimate (for example
 //!   `p_b = v_b · i_b` with `i_b = 1e300 A`), so such runs only check statuses.
 //!
-//! At least 100 000 FMI calls per run, and every (function, state) pair is exercised.
+//! Every (function, state) pair is exercised first by a directed case (coverage by construction),
+//! then at least 100 000 FMI calls in random sequences from a fixed, printed seed
+//! (`HESS_TEST_SEED` picks another; `tools/seed_sweep.sh` runs 20).
 
 use std::collections::BTreeSet;
 use std::ffi::{CStr, CString, c_char};
@@ -26,7 +28,7 @@ use fmi2_sys::*;
 use hess_plant::fmi::exports::*;
 use hess_plant::fmi::variables::{Access, VARIABLES, guid};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::TestCaseError;
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
 const WARNING: fmi2Status = fmi2Status_fmi2Warning;
@@ -1315,6 +1317,185 @@ fn normal_run(c: fmi2Component) -> Result<Vec<f64>, TestCaseError> {
     Ok(trace)
 }
 
+/// One case: a fresh instance, `actions` in turn, the logging check, then (every other case) a
+/// reset check, and the instance freed in whatever state it ended in.
+fn run_case(
+    env: usize,
+    logging_on: bool,
+    actions: &[Action],
+    stats: &mut Stats,
+    reference: &[f64],
+) -> Result<(), TestCaseError> {
+    let mut h = Harness::new(env, logging_on, stats);
+    for a in actions {
+        h.run(a)?;
+    }
+    h.check_logged()?;
+    if env.is_multiple_of(2) {
+        // Reset from wherever the sequence ended, then a normal run must equal a fresh one's.
+        let st = unsafe { fmi2Reset(h.c) };
+        h.check(F::Reset, Comp::Live, st, true)?;
+        let trace = normal_run(h.c)?;
+        h.stats.calls += 15;
+        h.stats.reset_checks += 1;
+        prop_assert!(
+            trace
+                .iter()
+                .zip(reference)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "after fmi2Reset the instance does not behave like a fresh one"
+        );
+        h.m.state = Terminated;
+    }
+    // Free in whatever state the instance is in (FMU states still held are freed with it).
+    h.free();
+    Ok(())
+}
+
+/// The calls that take a fresh instance to state `s` (each checked against the model like any).
+fn reach(s: S) -> Vec<Action> {
+    let live = Comp::Live;
+    match s {
+        Instantiated => vec![],
+        InitializationMode => vec![Action::EnterInit(live)],
+        StepComplete => vec![Action::EnterInit(live), Action::ExitInit(live)],
+        // Progress(0) in stepComplete is the step the physics refuses (SC far beyond empty).
+        StepFailed => vec![
+            Action::EnterInit(live),
+            Action::ExitInit(live),
+            Action::Progress(0),
+        ],
+        Terminated => vec![
+            Action::EnterInit(live),
+            Action::ExitInit(live),
+            Action::Terminate(live),
+        ],
+        // An illegal call: refused with fmi2Error, which puts the instance in the error state.
+        Error => vec![Action::ExitInit(live)],
+    }
+}
+
+/// A call of `f` on the live instance with valid arguments.
+fn call_of(f: F) -> Action {
+    let comp = Comp::Live;
+    let get_other = |kind| Action::GetOther {
+        comp,
+        kind,
+        vrs: vec![],
+        vr_null: false,
+        out_null: false,
+    };
+    let status = |which| Action::StatusQuery {
+        comp,
+        which,
+        kind: fmi2StatusKind_fmi2LastSuccessfulTime,
+        value_null: false,
+    };
+    match f {
+        F::SetDebugLogging => Action::SetDebugLogging {
+            comp,
+            on: true,
+            categories: Some(vec![Some("logAll")]),
+        },
+        F::SetupExperiment => Action::SetupExperiment {
+            comp,
+            tolerance: (false, 0.0),
+            start: 0.0,
+            stop: (false, 0.0),
+        },
+        F::EnterInitializationMode => Action::EnterInit(comp),
+        F::ExitInitializationMode => Action::ExitInit(comp),
+        F::Terminate => Action::Terminate(comp),
+        F::Reset => Action::Reset(comp),
+        F::GetReal => Action::GetReal {
+            comp,
+            vrs: vec![0, 1],
+            vr_null: false,
+            out_null: false,
+        },
+        F::GetInteger => get_other(0),
+        F::GetBoolean => get_other(1),
+        F::GetString => get_other(2),
+        F::SetReal => Action::SetReal {
+            comp,
+            vrs: vec![0, 1],
+            values: vec![10.0, -5.0],
+            vr_null: false,
+            value_null: false,
+        },
+        F::SetInteger => Action::SetInteger {
+            comp,
+            vrs: vec![],
+            values: vec![],
+            value_null: false,
+        },
+        F::SetBoolean => Action::SetBoolean {
+            comp,
+            vrs: vec![],
+            values: vec![],
+        },
+        F::SetString => Action::SetString {
+            comp,
+            vrs: vec![],
+            values: vec![],
+        },
+        F::GetFMUstate => Action::GetFMUstate(comp, StateOut::Fresh),
+        F::SetFMUstate => Action::SetFMUstate(comp, StateIn::Existing(0)),
+        F::FreeFMUstate => Action::FreeFMUstate(comp, StateOut::Existing(0)),
+        F::SerializedFMUstateSize => Action::SerializedSize(comp, StateIn::Existing(0), false),
+        F::SerializeFMUstate => Action::Serialize(comp, StateIn::Existing(0), Buffer::Exact),
+        F::DeSerializeFMUstate => Action::DeSerialize(comp, Bytes::Saved(0), StateOut::Fresh),
+        F::GetDirectionalDerivative => Action::Unsupported(comp, 0),
+        F::SetRealInputDerivatives => Action::Unsupported(comp, 1),
+        F::GetRealOutputDerivatives => Action::Unsupported(comp, 2),
+        F::CancelStep => Action::Unsupported(comp, 3),
+        F::DoStep => Action::DoStep {
+            comp,
+            when: When::Now,
+            h: 0.5,
+            no_set_prior: 1,
+        },
+        F::GetStatus => status(0),
+        F::GetRealStatus => status(1),
+        F::GetIntegerStatus => status(2),
+        F::GetBooleanStatus => status(3),
+        F::GetStringStatus => status(4),
+        // Every case ends with fmi2FreeInstance in the state it reached.
+        F::FreeInstance => Action::Versions,
+    }
+}
+
+/// The directed part: for every (function, state) pair, a case that reaches the state, then makes
+/// the call. Calls on FMU states get one made (and serialized) first, in the same state, so they
+/// have a real argument; the state is reached again after it in case that call left it.
+fn directed_cases() -> Vec<Vec<Action>> {
+    let comp = Comp::Live;
+    let mut cases = Vec::new();
+    for s in ALL_STATES {
+        for f in ALL_FUNCTIONS {
+            let mut actions = reach(s);
+            if matches!(
+                f,
+                F::SetFMUstate
+                    | F::FreeFMUstate
+                    | F::SerializedFMUstateSize
+                    | F::SerializeFMUstate
+                    | F::DeSerializeFMUstate
+            ) {
+                // Made in stepComplete, where a state always holds something to come back to.
+                actions = reach(StepComplete);
+                actions.push(Action::GetFMUstate(comp, StateOut::Fresh));
+                actions.push(Action::Serialize(comp, StateIn::Existing(0), Buffer::Exact));
+                actions.push(Action::Reset(comp));
+                actions.extend(reach(s));
+            }
+            actions.push(call_of(f));
+            cases.push(actions);
+        }
+    }
+    cases
+}
+
 #[test]
 fn random_call_sequences_keep_to_the_standard() {
     let started = std::time::Instant::now();
@@ -1334,43 +1515,39 @@ fn random_call_sequences_keep_to_the_standard() {
         time_overflows: 0,
     });
     let case = std::cell::Cell::new(0usize);
-    let mut runner = TestRunner::new(Config {
-        cases: CASES,
-        failure_persistence: None,
-        ..Config::default()
-    });
+
+    // Coverage by construction: every (function, state) pair, whatever the seed.
+    let directed = directed_cases();
+    for actions in &directed {
+        case.set(case.get() + 1);
+        let result = run_case(
+            case.get(),
+            true,
+            actions,
+            &mut stats.borrow_mut(),
+            &reference,
+        );
+        if let Err(e) = result {
+            panic!("directed case {actions:?}: {e}");
+        }
+    }
+    let directed_coverage = stats.borrow().coverage.clone();
+
+    // Then the random part.
+    let mut runner = e2e::seed::seeded_runner("fuzz_c_abi", 0x00C0_FFEE, CASES);
     let strategy = (
         any::<bool>(),
         prop::collection::vec(action(), MAX_ACTIONS / 2..MAX_ACTIONS),
     );
     let result = runner.run(&strategy, |(logging_on, actions)| {
         case.set(case.get() + 1);
-        let env = case.get();
-        let mut guard = stats.borrow_mut();
-        let mut h = Harness::new(env, logging_on, &mut guard);
-        for a in &actions {
-            h.run(a)?;
-        }
-        h.check_logged()?;
-        if env.is_multiple_of(2) {
-            // Reset from wherever the sequence ended, then a normal run must equal a fresh one's.
-            let st = unsafe { fmi2Reset(h.c) };
-            h.check(F::Reset, Comp::Live, st, true)?;
-            let trace = normal_run(h.c)?;
-            h.stats.calls += 15;
-            h.stats.reset_checks += 1;
-            prop_assert!(
-                trace
-                    .iter()
-                    .zip(&reference)
-                    .all(|(a, b)| a.to_bits() == b.to_bits()),
-                "after fmi2Reset the instance does not behave like a fresh one"
-            );
-            h.m.state = Terminated;
-        }
-        // Free in whatever state the instance is in (FMU states still held are freed with it).
-        h.free();
-        Ok(())
+        run_case(
+            case.get(),
+            logging_on,
+            &actions,
+            &mut stats.borrow_mut(),
+            &reference,
+        )
     });
     if let Err(e) = result {
         panic!("{e}");
@@ -1386,8 +1563,9 @@ fn random_call_sequences_keep_to_the_standard() {
         }
     }
     println!(
-        "{} FMI calls in {} sequences ({:.1} s): {} steps OK, {} discarded, {} finite-output checks, {} reset checks, {} steps ending beyond f64::MAX refused, {} (function, state) pairs",
+        "{} FMI calls in {} directed + {} random sequences ({:.1} s): {} steps OK, {} discarded, {} finite-output checks, {} reset checks, {} steps ending beyond f64::MAX refused, {} (function, state) pairs",
         stats.calls,
+        directed.len(),
         CASES,
         wall.as_secs_f64(),
         stats.steps_ok,
@@ -1403,4 +1581,12 @@ fn random_call_sequences_keep_to_the_standard() {
         stats.calls
     );
     assert!(missing.is_empty(), "never exercised: {missing:?}");
+    let pairs = ALL_FUNCTIONS.len() * ALL_STATES.len();
+    assert_eq!(
+        directed_coverage.len(),
+        pairs,
+        "the directed cases ({}) reach only {} of the {pairs} (function, state) pairs",
+        directed.len(),
+        directed_coverage.len()
+    );
 }

@@ -22,7 +22,7 @@ use fmi2_sys::*;
 use hess_plant::fmi::exports::*;
 use hess_plant::fmi::variables::{Access, VARIABLES, guid};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::TestCaseError;
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
 const DISCARD: fmi2Status = fmi2Status_fmi2Discard;
@@ -345,11 +345,7 @@ fn random_and_mutated_buffers_are_refused_or_yield_a_usable_state() {
             .prop_map(Mutation::Overwrite),
         prop::collection::vec((MODE_AT..n, any::<u8>()), 1..6).prop_map(Mutation::Bytes),
     ];
-    let mut runner = TestRunner::new(Config {
-        cases: cases(),
-        failure_persistence: None,
-        ..Config::default()
-    });
+    let mut runner = e2e::seed::seeded_runner("fuzz_fmu_state", 0x5EED_0F57, cases());
     let result = runner.run(&strategy, |m| {
         let mut buf = b.clone();
         match &m {
