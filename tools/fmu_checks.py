@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks of the packaged plant FMU with fmpy, the reference importer.
 
-usage: fmu_checks.py FMU {validate|closed-form|two-instances|state-across-processes}
+usage: fmu_checks.py FMU {validate|ranges|closed-form|two-instances|state-across-processes}
 
 Each check prints what it compared and exits non-zero on the first mismatch. The closed form is
 written here independently of the Rust physics (same equations, numpy), from the parameters read
@@ -37,6 +37,41 @@ def check_validate(fmu):
     if problems:
         fail("fmpy validate reported:\n  " + "\n  ".join(problems))
     print("fmpy validate: no problems")
+
+
+def check_ranges(fmu):
+    """The min/max that fmpy reads are what the FMU enforces: every start inside; at each bound
+    fmi2SetReal accepts the bound and refuses the next double outside it."""
+    md = read_model_description(fmu)
+    d = extract(fmu)
+    params = [v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+    edges = 0
+    for v in params:
+        lo = float(v.min) if v.min is not None else -math.inf
+        hi = float(v.max) if v.max is not None else math.inf
+        if not lo <= float(v.start) <= hi:
+            fail(f"{v.name}: start {v.start} outside [{lo}, {hi}]")
+        for bound, outside in ((lo, math.nextafter(lo, -math.inf)), (hi, math.nextafter(hi, math.inf))):
+            if not math.isfinite(bound):
+                continue
+            s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=f"ranges_{v.name}")
+            s.instantiate()
+            s.setReal([v.valueReference], [bound])  # raises if refused
+            try:
+                s.setReal([v.valueReference], [outside])
+                fail(f"{v.name} = {outside!r} accepted, outside the declared [{lo!r}, {hi!r}]")
+            except Exception as e:  # fmpy raises FMICallException on fmi2Error
+                if "FMICallException" not in type(e).__name__:
+                    raise
+            if s.getReal([v.valueReference])[0] != bound:
+                fail(f"{v.name}: a refused value changed the parameter")
+            s.freeInstance()
+            edges += 1
+    unbounded = [v.name for v in params if v.min is None or v.max is None]
+    if not edges or unbounded != ["K0", "K1", "K2", "K3", "K4"]:
+        fail(f"{edges} bounds checked; parameters without a declared range: {unbounded}")
+    print(f"ranges: {len(params)} Real parameters, {edges} declared bounds enforced exactly by fmi2SetReal")
 
 
 # Piecewise constant currents (A): (t_start, i_b, i_sc); changes fall on every grid used below.
@@ -205,6 +240,7 @@ def main():
         return restore(fmu, sys.argv[3])
     {
         "validate": check_validate,
+        "ranges": check_ranges,
         "closed-form": check_closed_form,
         "two-instances": check_two_instances,
         "state-across-processes": check_state_across_processes,

@@ -28,6 +28,11 @@ fn fmpy_validate_reports_no_problem() {
 }
 
 #[test]
+fn fmpy_reads_the_parameter_ranges_the_fmu_enforces() {
+    run_check("ranges");
+}
+
+#[test]
 fn fmpy_simulation_matches_the_closed_form_at_several_step_sizes() {
     run_check("closed-form");
 }

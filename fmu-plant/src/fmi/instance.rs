@@ -256,6 +256,9 @@ impl Instance {
 
     /// Rebuild the plant from new parameters (before the first step, so nothing is lost).
     fn apply_params(&mut self, function: &str, params: PlantParams) -> Result<(), Status> {
+        if let Some(message) = variables::out_of_range(&params) {
+            return Err(self.error(function, message));
+        }
         match Plant::new(params, self.core.start_time) {
             Ok(plant) => {
                 self.core.plant = plant;

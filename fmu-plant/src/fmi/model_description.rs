@@ -119,10 +119,19 @@ pub fn model_description_xml() -> String {
                 x.push_str(&head("output", "continuous", Some("calculated")));
                 x.push_str(&format!("      <Real{unit}/>\n"));
             }
-            Access::RealParameter { get, .. } => {
+            Access::RealParameter { get, min, max, .. } => {
                 x.push_str(&head("parameter", "fixed", Some("exact")));
+                let bound = |name: &str, b: f64| {
+                    if b.is_finite() {
+                        format!(" {name}=\"{}\"", real(b))
+                    } else {
+                        String::new()
+                    }
+                };
                 x.push_str(&format!(
-                    "      <Real{unit} start=\"{}\"/>\n",
+                    "      <Real{unit}{}{} start=\"{}\"/>\n",
+                    bound("min", min),
+                    bound("max", max),
                     real(get(&defaults))
                 ));
             }

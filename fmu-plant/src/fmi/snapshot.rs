@@ -188,6 +188,11 @@ pub fn decode(bytes: &[u8]) -> Result<Core, String> {
     params
         .validate()
         .map_err(|e| format!("FMU state holds an invalid parameter: {e}"))?;
+    if let Some(message) = super::variables::out_of_range(&params) {
+        return Err(format!(
+            "FMU state holds a parameter out of range: {message}"
+        ));
+    }
     let time = r.f64()?;
     let pack_state = EcmState {
         soc: r.f64()?,

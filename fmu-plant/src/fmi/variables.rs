@@ -9,10 +9,14 @@ pub type ValueReference = u32;
 /// Where a variable's value lives.
 #[derive(Clone, Copy)]
 pub enum Access {
-    /// A Real parameter (`causality="parameter" variability="fixed" initial="exact"`).
+    /// A Real parameter (`causality="parameter" variability="fixed" initial="exact"`), with the
+    /// closed range `[min, max]` that `fmi2SetReal` accepts and `modelDescription.xml` declares
+    /// (infinite bounds are not declared).
     RealParameter {
         get: fn(&PlantParams) -> f64,
         set: fn(&mut PlantParams, f64),
+        min: f64,
+        max: f64,
     },
     /// An Integer parameter.
     IntegerParameter {
@@ -44,7 +48,7 @@ pub const I_SC: usize = 1;
 pub const N_INPUTS: usize = 2;
 
 macro_rules! param {
-    ($name:literal, $vr:literal, $unit:literal, $desc:literal, |$p:ident| $field:expr) => {
+    ($name:literal, $vr:literal, $unit:literal, $desc:literal, [$min:expr, $max:expr], |$p:ident| $field:expr) => {
         Variable {
             name: $name,
             vr: $vr,
@@ -53,10 +57,21 @@ macro_rules! param {
             access: Access::RealParameter {
                 get: |$p| $field,
                 set: |$p, v| $field = v,
+                min: $min,
+                max: $max,
             },
         }
     };
 }
+
+// Ranges: physically meaningful closed intervals inside what the physics accepts
+// (`PlantParams::validate`: resistances >= 0, time constants, capacities and sizes > 0,
+// efficiencies in (0, 1], start SoCs of the ECMs in (0, 1)). Wide enough for any pack or cell a
+// user may model, narrow enough that a unit slip (mAh for Ah, mOhm for Ohm) is caught.
+const INF: f64 = f64::INFINITY;
+/// Start SoC of an ECM: the OCV has ln(z) and ln(1 - z) terms, so 0 and 1 are excluded.
+const SOC_MIN: f64 = 1e-6;
+const SOC_MAX: f64 = 1.0 - 1e-6;
 
 macro_rules! output {
     ($name:literal, $vr:literal, $unit:literal, $desc:literal, $field:ident, [$($ft:expr),*]) => {
@@ -232,6 +247,7 @@ pub static VARIABLES: &[Variable] = &[
         100,
         "1",
         "Cells in series in the pack (pack OCV = n_series * cell OCV)",
+        [1.0, 10_000.0],
         |p| p.pack.n_series
     ),
     param!(
@@ -239,6 +255,7 @@ pub static VARIABLES: &[Variable] = &[
         101,
         "Ohm",
         "Pack ohmic resistance (Table I)",
+        [0.0, 100.0],
         |p| p.pack.r_s
     ),
     param!(
@@ -246,19 +263,31 @@ pub static VARIABLES: &[Variable] = &[
         102,
         "Ohm",
         "Pack RC-pair resistance (cell value scaled by r_s_pack / r_s_cell)",
+        [0.0, 100.0],
         |p| p.pack.r_t
     ),
-    param!("tau_pack", 103, "s", "Pack RC-pair time constant", |p| p
-        .pack
-        .tau),
-    param!("q_b_pack", 104, "Ah", "Pack capacity (Table I)", |p| p
-        .pack
-        .q_ah),
+    param!(
+        "tau_pack",
+        103,
+        "s",
+        "Pack RC-pair time constant",
+        [1e-3, 1e5],
+        |p| p.pack.tau
+    ),
+    param!(
+        "q_b_pack",
+        104,
+        "Ah",
+        "Pack capacity (Table I)",
+        [1e-3, 1e5],
+        |p| p.pack.q_ah
+    ),
     param!(
         "eta_pack",
         105,
         "1",
         "Pack coulombic efficiency (eq. 4, both directions)",
+        [0.5, 1.0],
         |p| p.pack.eta
     ),
     param!(
@@ -266,6 +295,7 @@ pub static VARIABLES: &[Variable] = &[
         110,
         "Ohm",
         "Monitored cell ohmic resistance (Table II)",
+        [0.0, 10.0],
         |p| p.cell.r_s
     ),
     param!(
@@ -273,6 +303,7 @@ pub static VARIABLES: &[Variable] = &[
         111,
         "Ohm",
         "Monitored cell RC-pair resistance (Table II)",
+        [0.0, 10.0],
         |p| p.cell.r_t
     ),
     param!(
@@ -280,6 +311,7 @@ pub static VARIABLES: &[Variable] = &[
         112,
         "s",
         "Monitored cell RC-pair time constant (Table II)",
+        [1e-3, 1e5],
         |p| p.cell.tau
     ),
     param!(
@@ -287,6 +319,7 @@ pub static VARIABLES: &[Variable] = &[
         113,
         "Ah",
         "Monitored cell capacity (Table II)",
+        [1e-3, 1e4],
         |p| p.cell.q_ah
     ),
     param!(
@@ -294,6 +327,7 @@ pub static VARIABLES: &[Variable] = &[
         114,
         "1",
         "Monitored cell coulombic efficiency (Table II)",
+        [0.5, 1.0],
         |p| p.cell.eta
     ),
     param!(
@@ -301,24 +335,55 @@ pub static VARIABLES: &[Variable] = &[
         115,
         "1",
         "Cell current / pack current (paper: 0.08)",
+        [0.0, 1e3],
         |p| p.cell_current_scale
     ),
-    param!("K0", 120, "V", "OCV coefficient K0 (eq. 3)", |p| p.ocv.k0),
-    param!("K1", 121, "V", "OCV coefficient K1 (eq. 3)", |p| p.ocv.k1),
-    param!("K2", 122, "V", "OCV coefficient K2 (eq. 3)", |p| p.ocv.k2),
+    param!(
+        "K0",
+        120,
+        "V",
+        "OCV coefficient K0 (eq. 3)",
+        [-INF, INF],
+        |p| p.ocv.k0
+    ),
+    param!(
+        "K1",
+        121,
+        "V",
+        "OCV coefficient K1 (eq. 3)",
+        [-INF, INF],
+        |p| p.ocv.k1
+    ),
+    param!(
+        "K2",
+        122,
+        "V",
+        "OCV coefficient K2 (eq. 3)",
+        [-INF, INF],
+        |p| p.ocv.k2
+    ),
     param!(
         "K3",
         123,
         "V",
         "OCV coefficient K3; the ln(z) term enters with a minus sign (corrected eq. 3)",
+        [-INF, INF],
         |p| p.ocv.k3
     ),
-    param!("K4", 124, "V", "OCV coefficient K4 (eq. 3)", |p| p.ocv.k4),
+    param!(
+        "K4",
+        124,
+        "V",
+        "OCV coefficient K4 (eq. 3)",
+        [-INF, INF],
+        |p| p.ocv.k4
+    ),
     param!(
         "c_sc",
         130,
         "F",
         "Supercapacitor capacitance (Table I)",
+        [1e-3, 1e6],
         |p| p.sc.c
     ),
     param!(
@@ -326,6 +391,7 @@ pub static VARIABLES: &[Variable] = &[
         131,
         "Ohm",
         "Supercapacitor series resistance (Table I)",
+        [0.0, 100.0],
         |p| p.sc.r
     ),
     param!(
@@ -333,6 +399,7 @@ pub static VARIABLES: &[Variable] = &[
         132,
         "V",
         "Supercapacitor maximum voltage (Table I)",
+        [1.0, 1e4],
         |p| p.sc.v_max
     ),
     param!(
@@ -340,6 +407,7 @@ pub static VARIABLES: &[Variable] = &[
         140,
         "1",
         "Initial pack state of charge",
+        [SOC_MIN, SOC_MAX],
         |p| p.soc_b_start
     ),
     param!(
@@ -347,6 +415,7 @@ pub static VARIABLES: &[Variable] = &[
         141,
         "1",
         "Initial state of charge of the monitored cell",
+        [SOC_MIN, SOC_MAX],
         |p| p.soc_cell_start
     ),
     param!(
@@ -354,6 +423,7 @@ pub static VARIABLES: &[Variable] = &[
         142,
         "1",
         "Initial supercapacitor state of charge",
+        [0.0, 1.0],
         |p| p.soc_sc_start
     ),
     param!(
@@ -361,6 +431,7 @@ pub static VARIABLES: &[Variable] = &[
         150,
         "V",
         "Standard deviation of the cell-voltage sensor noise (drawn once per step)",
+        [0.0, 1.0],
         |p| p.v_cell_noise_std
     ),
     Variable {
@@ -378,6 +449,7 @@ pub static VARIABLES: &[Variable] = &[
         160,
         "1/h",
         "Growth of R_s and R_t (pack and cell), fraction per hour",
+        [0.0, 10.0],
         |p| p.resistance_growth_per_hour
     ),
     param!(
@@ -385,9 +457,32 @@ pub static VARIABLES: &[Variable] = &[
         161,
         "1/h",
         "Fade of capacity (pack and cell), fraction per hour",
+        [0.0, 0.99],
         |p| p.capacity_fade_per_hour
     ),
 ];
+
+/// The first Real parameter of `params` outside its declared range, as a message naming the key,
+/// its value and the range (`None`: all inside). The FMU applies it to every parameter set it
+/// accepts, from `fmi2SetReal` or from a deserialized FMU state.
+pub fn out_of_range(params: &PlantParams) -> Option<String> {
+    VARIABLES.iter().find_map(|v| match v.access {
+        Access::RealParameter { get, min, max, .. } => {
+            let x = get(params);
+            (!(min..=max).contains(&x)).then(|| {
+                let unit = match v.unit {
+                    "" | "1" => String::new(),
+                    u => format!(" {u}"),
+                };
+                format!(
+                    "{} = {x:?}{unit} is outside its range [{min:?}, {max:?}] (declared in modelDescription.xml)",
+                    v.name
+                )
+            })
+        }
+        _ => None,
+    })
+}
 
 /// Look up a Real variable by value reference.
 pub fn real(vr: ValueReference) -> Option<&'static Variable> {
@@ -413,7 +508,9 @@ pub fn guid() -> &'static str {
         let mut text = String::new();
         for v in VARIABLES {
             let kind = match v.access {
-                Access::RealParameter { get, .. } => format!("rp:{:e}", get(&defaults)),
+                Access::RealParameter { get, min, max, .. } => {
+                    format!("rp:{:e}:[{min:e},{max:e}]", get(&defaults))
+                }
                 Access::IntegerParameter { get, .. } => format!("ip:{}", get(&defaults)),
                 Access::RealInput(i) => format!("ri:{i}"),
                 Access::RealOutput { feedthrough, .. } => format!("ro:{feedthrough:?}"),
