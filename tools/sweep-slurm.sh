@@ -47,8 +47,11 @@ submit() {
   array="${array%%;*}"
   # --kill-on-invalid-dep: without it a failed shard leaves the merge job pending forever
   # (Reason=DependencyNeverSatisfied) and nothing tells the user.
-  merge=$(sbatch --parsable --dependency="afterok:$array" --kill-on-invalid-dep=yes \
-    --job-name=hess-sweep-merge --output=slurm-%x-%j.out "$0" merge)
+  if ! merge=$(sbatch --parsable --dependency="afterok:$array" --kill-on-invalid-dep=yes \
+    --job-name=hess-sweep-merge --output=slurm-%x-%j.out "$0" merge); then
+    echo "submit: the merge job was refused; the shard array job $array is queued (scancel $array)" >&2
+    return 1
+  fi
   merge="${merge%%;*}"
   mkdir -p "$OUT"
   echo "$array $merge" >"$JOB_IDS"
