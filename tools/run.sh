@@ -5,6 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
+# What packaging needs on a fresh clone: zig, cargo-zigbuild, binutils.
+tools/setup.sh --packaging
 cargo xtask package-fmu
 cargo build --release -p orchestrator --bin hess
 ./target/release/hess reproduce --fmu target/fmu/HessPlant.fmu --out out/reproduce "$@"

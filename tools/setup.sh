@@ -1,12 +1,27 @@
 #!/usr/bin/env bash
-# Installs what the tests need on a fresh machine: system packages (if missing) and a Python venv
-# in .venv with the pinned packages of tools/requirements.txt. Safe to run again.
+# Installs what the tests need on a fresh machine: system packages (if missing), a Python venv in
+# .venv with the pinned packages of tools/requirements.txt, and cargo-zigbuild (pinned below) for
+# the portable FMU binaries. Safe to run again.
+# With --packaging, only what `cargo xtask package-fmu` needs (tools/run.sh): binutils, zig (the
+# `ziglang` package in .venv) and cargo-zigbuild.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# cargo-zigbuild links the FMU binaries against glibc 2.17's symbol versions (with zig).
+CARGO_ZIGBUILD_VERSION=0.24.1
+
+packaging_only=false
+case "${1:-}" in
+  "") ;;
+  --packaging) packaging_only=true ;;
+  *) echo "usage: tools/setup.sh [--packaging]" >&2; exit 2 ;;
+esac
+
 need_apt=()
-command -v valgrind >/dev/null 2>&1 || need_apt+=(valgrind)
+$packaging_only || command -v valgrind >/dev/null 2>&1 || need_apt+=(valgrind)
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || need_apt+=(python3-venv)
+# objcopy splits the debug info off the packaged binaries.
+{ command -v objcopy && command -v strip; } >/dev/null 2>&1 || need_apt+=(binutils)
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: installing ${need_apt[*]} with apt-get"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
@@ -18,18 +33,28 @@ if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"
   python3 -m venv .venv
 fi
-if ! .venv/bin/python - <<'PY' 2>/dev/null
-import importlib.metadata as m, re, sys
-for line in open("tools/requirements.txt"):
-    line = line.split("#")[0].strip()
-    if not line:
-        continue
+# The requirement lines to check and install: all, or only ziglang with --packaging.
+if $packaging_only; then
+  mapfile -t reqs < <(grep -E '^ziglang==' tools/requirements.txt)
+else
+  mapfile -t reqs < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' tools/requirements.txt | grep -v '^$')
+fi
+if ! .venv/bin/python - "${reqs[@]}" <<'PY' 2>/dev/null
+import importlib.metadata as m, sys
+for line in sys.argv[1:]:
     name, ver = line.split("==")
     if m.version(name) != ver:
         sys.exit(1)
 PY
 then
-  echo "setup: installing tools/requirements.txt into .venv"
-  .venv/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
+  echo "setup: installing ${reqs[*]} into .venv"
+  .venv/bin/pip install -q --disable-pip-version-check "${reqs[@]}"
 fi
-echo "setup: ok ($(.venv/bin/python --version))"
+
+bin="${CARGO_HOME:-$HOME/.cargo}/bin"
+have=$("$bin/cargo-zigbuild" --version 2>/dev/null | awk '{print $2}' || true)
+if [ "$have" != "$CARGO_ZIGBUILD_VERSION" ]; then
+  echo "setup: installing cargo-zigbuild $CARGO_ZIGBUILD_VERSION${have:+ (found $have)} with cargo install (a few minutes)"
+  PATH="$bin:$PATH" cargo install --locked --quiet "cargo-zigbuild@$CARGO_ZIGBUILD_VERSION"
+fi
+echo "setup: ok ($(.venv/bin/python --version), cargo-zigbuild $CARGO_ZIGBUILD_VERSION)"

@@ -1,17 +1,59 @@
 //! `cargo xtask <task>`:
-//! - `model-description [--check]`: write `modelDescription/modelDescription.xml` from the
-//!   plant's variable table (or fail if the committed file differs);
-//! - `package-fmu [--out PATH]`: build the plant cdylib in release and write `HessPlant.fmu`
-//!   (default `target/fmu/HessPlant.fmu`) with the model description, the binary and a short
-//!   HTML documentation of the variables.
+//! - `model-description [--check]`: write each FMU's committed `modelDescription.xml` from its
+//!   variable table (or fail if a committed file differs);
+//! - `package-fmu [--native] [--out-dir DIR | --out PATH]`: build every FMU crate of [`FMUS`] in
+//!   release and write `<modelIdentifier>.fmu` (default in `target/fmu/`) with the model
+//!   description, the stripped binary and a short HTML documentation. The binary is the portable
+//!   build (`cargo zigbuild`, glibc [`GLIBC_BASELINE`] baseline); its debug info is split off to
+//!   `<modelIdentifier>.so.debug` beside the FMU. `--native` packages the host-glibc build instead
+//!   (for developers; such an FMU may not load on older distributions).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+use std::time::Instant;
 
 use hess_plant::fmi::model_description::{MODEL_IDENTIFIER, model_description_xml};
 use hess_plant::fmi::variables::{Access, VARIABLES};
 use hess_plant::physics::PlantParams;
+
+/// The oldest glibc the packaged binaries must load on (RHEL/CentOS 7); zig links against the
+/// symbol versions of that release, so the binary needs nothing newer.
+const GLIBC_BASELINE: &str = "2.17";
+/// The only platform built so far (the FMU's `binaries/linux64`).
+const TARGET: &str = "x86_64-unknown-linux-gnu";
+
+/// One FMU crate of the workspace. A further FMU (the planned controller) is one more entry.
+struct FmuCrate {
+    /// Cargo package with the `cdylib`.
+    package: &'static str,
+    /// The cdylib's crate name: cargo writes `lib<lib_name>.so`.
+    lib_name: &'static str,
+    /// `modelIdentifier`: names the FMU, its binary and its debug file.
+    model_identifier: &'static str,
+    /// The committed copy of the model description, relative to the workspace root.
+    committed_model_description: &'static str,
+    model_description: fn() -> String,
+    /// `documentation/index.html`, given what the binary needs to run.
+    documentation: fn(&str) -> String,
+}
+
+const FMUS: &[FmuCrate] = &[FmuCrate {
+    package: "fmu-plant",
+    lib_name: "hess_plant",
+    model_identifier: MODEL_IDENTIFIER,
+    committed_model_description: "modelDescription/modelDescription.xml",
+    model_description: model_description_xml,
+    documentation: plant_documentation_html,
+}];
+
+#[derive(Clone, Copy, PartialEq)]
+enum Build {
+    /// `cargo zigbuild` against the glibc baseline: what users get.
+    Portable,
+    /// `cargo build`: linked against the build machine's glibc.
+    Native,
+}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -20,27 +62,53 @@ fn root() -> PathBuf {
         .expect("workspace root")
 }
 
+fn target_dir() -> PathBuf {
+    std::env::var("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| root().join("target"))
+}
+
 fn model_description(check: bool) -> Result<(), String> {
-    let path = root().join("modelDescription/modelDescription.xml");
-    let fresh = model_description_xml();
-    if check {
-        let committed =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        if committed != fresh {
-            return Err(format!(
-                "{} is stale: run `cargo xtask model-description`",
-                path.display()
-            ));
+    for fmu in FMUS {
+        let path = root().join(fmu.committed_model_description);
+        let fresh = (fmu.model_description)();
+        if check {
+            let committed =
+                std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            if committed != fresh {
+                return Err(format!(
+                    "{} is stale: run `cargo xtask model-description`",
+                    path.display()
+                ));
+            }
+            println!("{} is up to date", path.display());
+        } else {
+            std::fs::write(&path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
+            println!("wrote {}", path.display());
         }
-        println!("{} is up to date", path.display());
-    } else {
-        std::fs::write(&path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
-        println!("wrote {}", path.display());
     }
     Ok(())
 }
 
-fn documentation_html() -> String {
+/// What the binary needs, for the documentation.
+fn platform_html(build: Build) -> String {
+    let needs = match build {
+        Build::Portable => format!(
+            "Linux x86_64 with glibc {GLIBC_BASELINE} or newer (RHEL/CentOS 7 and every later \
+             distribution); the binary needs no glibc symbol version above {GLIBC_BASELINE} and no \
+             library beyond libc, libm, libdl, libpthread and the dynamic loader"
+        ),
+        Build::Native => "Linux x86_64 with at least the glibc of the machine it was built on \
+             (a developer build, <code>cargo xtask package-fmu --native</code>)"
+            .to_string(),
+    };
+    format!(
+        "<h2>Platforms</h2>\n<p>This FMU contains a binary for <code>linux64</code> only: {needs}.\n\
+         Binaries for <code>win64</code> and <code>darwin64</code> are not built yet.</p>\n"
+    )
+}
+
+fn plant_documentation_html(platform: &str) -> String {
     let defaults = PlantParams::default();
     let mut rows = String::new();
     for v in VARIABLES {
@@ -64,47 +132,155 @@ fn documentation_html() -> String {
          (drawn once per fmi2DoStep), a supercapacitor RC model, and energy meters. Every step is\n\
          integrated exactly with the inputs held over the step. Positive currents discharge. A step that\n\
          would take a state of charge out of range returns fmi2Discard and changes nothing.</p>\n\
+         {platform}\
+         <h2>Variables</h2>\n\
          <table border=\"1\" cellspacing=\"0\" cellpadding=\"3\">\n\
          <tr><th>name</th><th>value reference</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n\
          {rows}</table>\n</body></html>\n"
     )
 }
 
-fn package_fmu(out: &Path) -> Result<(), String> {
-    model_description(true)?;
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
-        .args(["build", "--release", "-p", "fmu-plant", "--lib"])
-        .current_dir(root())
+/// Runs `cmd`, failing with `what` if it cannot start or exits non-zero.
+fn run(cmd: &mut Command, what: &str) -> Result<(), String> {
+    let status = cmd
         .status()
-        .map_err(|e| format!("cannot run cargo: {e}"))?;
-    if !status.success() {
-        return Err("cargo build of fmu-plant failed".into());
+        .map_err(|e| format!("{what}: cannot run {:?}: {e}", cmd.get_program()))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what} failed ({status})"))
     }
-    let target = std::env::var("CARGO_TARGET_DIR")
+}
+
+/// The zig that cargo-zigbuild should use: `CARGO_ZIGBUILD_ZIG_PATH` if set, else the one of the
+/// `ziglang` package pinned in tools/requirements.txt (in `.venv`). A zig found elsewhere on
+/// PATH is not used, so that every machine links with the same pinned version.
+fn zig() -> Result<PathBuf, String> {
+    let setup = "run tools/setup.sh (it installs the pinned `ziglang` into .venv)";
+    let zig = match std::env::var_os("CARGO_ZIGBUILD_ZIG_PATH") {
+        Some(p) => PathBuf::from(p),
+        None => {
+            let python = root().join(".venv/bin/python");
+            let out = Command::new(&python)
+                .args([
+                    "-c",
+                    "import os, ziglang; print(os.path.join(os.path.dirname(ziglang.__file__), 'zig'))",
+                ])
+                .output()
+                .map_err(|e| format!("zig not found ({}: {e}): {setup}", python.display()))?;
+            if !out.status.success() {
+                return Err(format!(
+                    "zig not found (no `ziglang` in {}): {setup}",
+                    python.display()
+                ));
+            }
+            PathBuf::from(String::from_utf8_lossy(&out.stdout).trim())
+        }
+    };
+    let version = Command::new(&zig)
+        .arg("version")
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .ok_or_else(|| format!("{} does not run: {setup}", zig.display()))?;
+    println!(
+        "package-fmu: zig {} ({})",
+        String::from_utf8_lossy(&version.stdout).trim(),
+        zig.display()
+    );
+    Ok(zig)
+}
+
+/// `cargo-zigbuild`, where `cargo zigbuild` finds it: in `$CARGO_HOME/bin`, else on PATH.
+fn cargo_zigbuild() -> Result<PathBuf, String> {
+    let cargo_home = std::env::var_os("CARGO_HOME")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| root().join("target"));
-    let so = target.join("release/libhess_plant.so");
-    let binary = std::fs::read(&so).map_err(|e| format!("{}: {e}", so.display()))?;
-    if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cargo")));
+    let candidates = cargo_home
+        .map(|h| h.join("bin/cargo-zigbuild"))
+        .into_iter()
+        .chain([PathBuf::from("cargo-zigbuild")]);
+    for exe in candidates {
+        if let Ok(out) = Command::new(&exe).arg("--version").output()
+            && out.status.success()
+        {
+            println!(
+                "package-fmu: {}",
+                String::from_utf8_lossy(&out.stdout).trim()
+            );
+            return Ok(exe);
+        }
     }
+    Err(
+        "cargo-zigbuild is not installed: run tools/setup.sh (it installs the pinned version \
+         with `cargo install`)"
+            .into(),
+    )
+}
+
+/// Builds the cdylibs of every FMU crate and returns the directory cargo wrote them to.
+fn build(cargo: &str, build: Build) -> Result<PathBuf, String> {
+    let mut cmd = match build {
+        Build::Native => {
+            let mut cmd = Command::new(cargo);
+            cmd.args(["build", "--release", "--lib"]);
+            cmd
+        }
+        Build::Portable => {
+            let zig = zig()?;
+            // Run as cargo runs a subcommand, with this cargo.
+            let mut cmd = Command::new(cargo_zigbuild()?);
+            // The suffix selects the glibc whose symbol versions zig links against.
+            let target = format!("{TARGET}.{GLIBC_BASELINE}");
+            cmd.args(["zigbuild", "--release", "--lib", "--target", &target])
+                .env("CARGO", cargo)
+                .env("CARGO_ZIGBUILD_ZIG_PATH", zig);
+            cmd
+        }
+    };
+    cmd.current_dir(root());
+    for fmu in FMUS {
+        cmd.args(["-p", fmu.package]);
+    }
+    run(&mut cmd, "cargo build of the FMU crates")?;
+    Ok(match build {
+        Build::Native => target_dir().join("release"),
+        // cargo-zigbuild drops the glibc suffix from the output folder.
+        Build::Portable => target_dir().join(TARGET).join("release"),
+    })
+}
+
+/// Splits the debug info of `built` off to `debug` and returns the stripped binary, which names
+/// the debug file in a `.gnu_debuglink` section so that gdb finds it when it sits beside the .so.
+fn strip(built: &Path, debug: &Path, scratch: &Path) -> Result<Vec<u8>, String> {
+    let need = "objcopy (binutils; tools/setup.sh installs it)";
+    run(
+        Command::new("objcopy")
+            .arg("--only-keep-debug")
+            .arg(built)
+            .arg(debug),
+        need,
+    )?;
+    // --strip-all keeps .dynsym: the FMI functions stay exported.
+    run(
+        Command::new("objcopy")
+            .arg("--strip-all")
+            .arg(format!("--add-gnu-debuglink={}", debug.display()))
+            .arg(built)
+            .arg(scratch),
+        need,
+    )?;
+    let bytes = std::fs::read(scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+    let _ = std::fs::remove_file(scratch);
+    Ok(bytes)
+}
+
+fn write_fmu(out: &Path, entries: Vec<(String, Vec<u8>)>) -> Result<(), String> {
     let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default());
-    let entries: [(String, Vec<u8>); 3] = [
-        (
-            "modelDescription.xml".into(),
-            model_description_xml().into_bytes(),
-        ),
-        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary),
-        (
-            "documentation/index.html".into(),
-            documentation_html().into_bytes(),
-        ),
-    ];
     for (name, bytes) in entries {
         zip.start_file(name.as_str(), options)
             .map_err(|e| format!("zip {name}: {e}"))?;
@@ -112,26 +288,97 @@ fn package_fmu(out: &Path) -> Result<(), String> {
             .map_err(|e| format!("zip {name}: {e}"))?;
     }
     zip.finish().map_err(|e| format!("zip: {e}"))?;
-    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Packages every FMU of [`FMUS`]: into `out_dir`, or to `out` (only with a single FMU).
+fn package_fmus(build_kind: Build, out_dir: &Path, out: Option<&Path>) -> Result<(), String> {
+    if out.is_some() && FMUS.len() != 1 {
+        return Err("--out names one FMU, but several are packaged: use --out-dir".into());
+    }
+    let started = Instant::now();
+    model_description(true)?;
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let built_dir = build(&cargo, build_kind)?;
+    for fmu in FMUS {
+        let path = out
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| out_dir.join(format!("{}.fmu", fmu.model_identifier)));
+        let dir = path.parent().unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let built = built_dir.join(format!("lib{}.so", fmu.lib_name));
+        if !built.is_file() {
+            return Err(format!("{} was not built", built.display()));
+        }
+        let debug = dir.join(format!("{}.so.debug", fmu.model_identifier));
+        let scratch = dir.join(format!(".{}.so.stripped", fmu.model_identifier));
+        let binary = strip(&built, &debug, &scratch)?;
+        let size = binary.len();
+        write_fmu(
+            &path,
+            vec![
+                (
+                    "modelDescription.xml".into(),
+                    (fmu.model_description)().into_bytes(),
+                ),
+                (
+                    format!("binaries/linux64/{}.so", fmu.model_identifier),
+                    binary,
+                ),
+                (
+                    "documentation/index.html".into(),
+                    (fmu.documentation)(&platform_html(build_kind)).into_bytes(),
+                ),
+            ],
+        )?;
+        let kind = match build_kind {
+            Build::Portable => format!("portable, glibc {GLIBC_BASELINE} baseline"),
+            Build::Native => "native: host glibc".into(),
+        };
+        println!(
+            "wrote {} (binary {size} bytes, stripped, {kind}; debug info in {})",
+            path.display(),
+            debug.display()
+        );
+    }
+    println!(
+        "package-fmu: done in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .map(PathBuf::from)
+    };
+    let usage = "usage: cargo xtask model-description [--check] | \
+                 package-fmu [--native] [--out-dir DIR | --out PATH]";
     let result = match args.first().map(String::as_str) {
         Some("model-description") => model_description(args.iter().any(|a| a == "--check")),
         Some("package-fmu") => {
-            let out = args
-                .iter()
-                .position(|a| a == "--out")
-                .and_then(|i| args.get(i + 1))
-                .map(PathBuf::from)
-                .unwrap_or_else(|| root().join("target/fmu/HessPlant.fmu"));
-            package_fmu(&out)
+            // Every argument is a known flag or the value after --out-dir / --out.
+            let unknown = (1..args.len()).find(|&j| {
+                !["--native", "--out-dir", "--out"].contains(&args[j].as_str())
+                    && !["--out-dir", "--out"].contains(&args[j - 1].as_str())
+            });
+            if let Some(j) = unknown {
+                Err(format!("unknown argument {}; {usage}", args[j]))
+            } else {
+                let build = if args.iter().any(|a| a == "--native") {
+                    Build::Native
+                } else {
+                    Build::Portable
+                };
+                let out_dir = value("--out-dir").unwrap_or_else(|| root().join("target/fmu"));
+                package_fmus(build, &out_dir, value("--out").as_deref())
+            }
         }
-        _ => {
-            Err("usage: cargo xtask model-description [--check] | package-fmu [--out PATH]".into())
-        }
+        _ => Err(usage.into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
