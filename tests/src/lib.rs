@@ -7,6 +7,8 @@ use std::sync::Mutex;
 
 use fmi2_sys::*;
 
+pub mod plant_abi;
+
 /// One message received by the logger.
 #[derive(Debug, Clone)]
 pub struct LogRecord {

@@ -21,9 +21,9 @@ use std::collections::BTreeSet;
 use std::ffi::{CStr, CString, c_char};
 use std::ptr::{null, null_mut};
 
+use e2e::plant_abi::*;
 use e2e::{callbacks, messages};
 use fmi2_sys::*;
-use hess_plant::fmi::exports::*;
 use hess_plant::fmi::variables::{Access, VARIABLES, guid};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};

@@ -17,9 +17,9 @@ use std::ffi::CString;
 use std::ptr::null_mut;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use e2e::plant_abi::*;
 use e2e::{callbacks, messages};
 use fmi2_sys::*;
-use hess_plant::fmi::exports::*;
 use hess_plant::fmi::variables::{Access, VARIABLES, guid};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
