@@ -2,6 +2,7 @@
 """Checks of the packaged plant FMU with fmpy, the reference importer.
 
 usage: fmu_checks.py FMU {validate|closed-form|two-instances|state-across-processes}
+       fmu_checks.py FMU same-results OTHER_FMU
 
 Each check prints what it compared and exits non-zero on the first mismatch. The closed form is
 written here independently of the Rust physics (same equations, numpy), from the parameters read
@@ -9,6 +10,7 @@ out of modelDescription.xml.
 """
 import math
 import os
+import zipfile
 import subprocess
 import sys
 import tempfile
@@ -197,12 +199,57 @@ def restore(fmu, blob):
         print(" ".join(float(x).hex() for x in row))
 
 
+def check_same_results(fmu, other):
+    """The same model with another binary (the portable build vs the native one) gives the same
+    results byte for byte: fmpy simulations of every output, and a serialized FMU state."""
+    md = read_model_description(fmu)
+    binary = f"binaries/linux64/{md.coSimulation.modelIdentifier}.so"
+    with zipfile.ZipFile(fmu) as a, zipfile.ZipFile(other) as b:
+        if a.read("modelDescription.xml") != b.read("modelDescription.xml"):
+            fail("the two FMUs have different model descriptions")
+        if a.read(binary) == b.read(binary):
+            fail(f"the two FMUs contain the same {binary}: nothing to compare")
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    runs = [
+        ("closed-form inputs, h = 1 s", dict(output_interval=1.0)),
+        ("closed-form inputs, h = 0.25 s", dict(output_interval=0.25)),
+        # Drift, fade and louder noise with another seed exercise exp/log/sqrt paths too.
+        ("h = 0.5 s, seed 7, drift and fade", dict(output_interval=0.5, start_values={
+            "seed": 7, "v_cell_noise_std": 0.005, "resistance_growth_per_hour": 0.5,
+            "capacity_fade_per_hour": 0.2})),
+    ]
+    samples = 0
+    for name, options in runs:
+        ra, rb = (simulate_fmu(f, stop_time=STOP, input=input_table(), output=outputs, **options) for f in (fmu, other))
+        if ra.dtype != rb.dtype or ra.tobytes() != rb.tobytes():
+            fail(f"{name}: the results differ")
+        samples += len(ra)
+    states = []
+    for f in (fmu, other):
+        s = slave(extract(f), md, "compare")  # same modelDescription.xml, checked above
+        rows = drive(s, vrs(md), lambda t: 60 + 40 * math.sin(0.2 * t), lambda t: -30 * math.cos(0.3 * t), 0.0, 200)
+        state = s.getFMUstate()
+        states.append((rows, bytes(s.serializeFMUstate(state))))
+        s.freeFMUstate(state)
+        s.terminate()
+        s.freeInstance()
+    (rows_a, state_a), (rows_b, state_b) = states
+    if [[float(x).hex() for x in r] for r in rows_a] != [[float(x).hex() for x in r] for r in rows_b]:
+        fail("200 driven steps differ")
+    if state_a != state_b:
+        fail("the serialized FMU states differ")
+    print(f"same results with both binaries: {len(runs)} fmpy simulations ({samples} samples x {len(outputs)} outputs), "
+          f"200 driven steps and a {len(state_a)}-byte serialized state, identical byte for byte")
+
+
 def main():
     if len(sys.argv) < 3:
         fail(__doc__)
     fmu, check = sys.argv[1], sys.argv[2]
     if check == "restore":
         return restore(fmu, sys.argv[3])
+    if check == "same-results":
+        return check_same_results(fmu, sys.argv[3])
     {
         "validate": check_validate,
         "closed-form": check_closed_form,

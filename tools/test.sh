@@ -14,13 +14,24 @@ step "format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "plant FMU: model description up to date, package"
+step "plant FMU: model description up to date, package (portable; native too, to compare)"
 cargo xtask model-description --check
 cargo xtask package-fmu
+cargo xtask package-fmu --native --out-dir target/fmu/native
 export HESS_FMU="$PWD/target/fmu/HessPlant.fmu"
+export HESS_FMU_NATIVE="$PWD/target/fmu/native/HessPlant.fmu"
 
 step "unit, integration and end-to-end tests (fmpy cross-checks included)"
 cargo test --workspace --release
+
+step "fuzzed C-ABI sequences and FMU-state bytes against the packaged binary"
+# The same tests as above, calling the .so that users get instead of the linked Rust exports.
+so_dir="$(mktemp -d)"
+trap 'rm -rf "$so_dir"' EXIT
+"$HESS_PYTHON" -c 'import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extract(sys.argv[2], sys.argv[3])' \
+  "$HESS_FMU" binaries/linux64/HessPlant.so "$so_dir"
+HESS_FUZZ_SO="$so_dir/binaries/linux64/HessPlant.so" \
+  cargo test --release -p e2e --test fuzz_c_abi --test fuzz_fmu_state -- --nocapture
 
 step "memory checks under valgrind (leaks over 1 000 FMU cycles, FMU-state deserialization)"
 tools/valgrind_check.sh

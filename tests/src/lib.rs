@@ -110,3 +110,19 @@ pub fn python() -> PathBuf {
     );
     path
 }
+
+/// The plant FMU packaged with the native (host-glibc) binary (`HESS_FMU_NATIVE`, default
+/// `target/fmu/native/HessPlant.fmu`), to compare against the portable one; panics with the fix
+/// if it is missing.
+pub fn native_plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU_NATIVE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("target/fmu/native/HessPlant.fmu"));
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask package-fmu --native --out-dir target/fmu/native` \
+         (tools/test.sh does it) or set HESS_FMU_NATIVE",
+        path.display()
+    );
+    path
+}

@@ -1,16 +1,22 @@
 //! The packaged plant FMU checked by fmpy, the reference importer (`tools/fmu_checks.py`):
 //! validation, closed-form trajectories at several step sizes, two instances in one process, and
-//! an FMU state serialized in one process and restored in another.
+//! an FMU state serialized in one process and restored in another; and the same results, byte for
+//! byte, from the FMU with the native (host-glibc) binary.
 
 use std::process::Command;
 
 fn run_check(check: &str) {
+    run_check_with(check, &[]);
+}
+
+fn run_check_with(check: &str, extra: &[&std::path::Path]) {
     let fmu = e2e::plant_fmu();
     let script = e2e::workspace_root().join("tools/fmu_checks.py");
     let out = Command::new(e2e::python())
         .arg(&script)
         .arg(&fmu)
         .arg(check)
+        .args(extra)
         .output()
         .expect("run python");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -40,4 +46,9 @@ fn two_instances_in_one_fmpy_process_do_not_interfere() {
 #[test]
 fn fmu_state_serialized_in_one_process_continues_identically_in_another() {
     run_check("state-across-processes");
+}
+
+#[test]
+fn portable_and_native_binaries_give_byte_identical_results() {
+    run_check_with("same-results", &[&e2e::native_plant_fmu()]);
 }
