@@ -95,8 +95,9 @@ fn platform_html(build: Build) -> String {
     let needs = match build {
         Build::Portable => format!(
             "Linux x86_64 with glibc {GLIBC_BASELINE} or newer (RHEL/CentOS 7 and every later \
-             distribution); the binary needs no glibc symbol version above {GLIBC_BASELINE} and no \
-             library beyond libc, libm, libdl, libpthread and the dynamic loader"
+             distribution); the binary needs no glibc symbol version above {GLIBC_BASELINE} and only \
+             base-system libraries (libc, libm, libdl, libpthread, the dynamic loader; at most also \
+             librt and libgcc_s)"
         ),
         Build::Native => "Linux x86_64 with at least the glibc of the machine it was built on \
              (a developer build, <code>cargo xtask package-fmu --native</code>)"
