@@ -7,6 +7,7 @@ use std::sync::Mutex;
 
 use fmi2_sys::*;
 
+pub mod plant_abi;
 pub mod seed;
 
 /// One message received by the logger.
@@ -106,6 +107,22 @@ pub fn python() -> PathBuf {
     assert!(
         path.is_file(),
         "{} is missing: run tools/setup.sh (tools/test.sh does it) or set HESS_PYTHON",
+        path.display()
+    );
+    path
+}
+
+/// The plant FMU packaged with the native (host-glibc) binary (`HESS_FMU_NATIVE`, default
+/// `target/fmu/native/HessPlant.fmu`), to compare against the portable one; panics with the fix
+/// if it is missing.
+pub fn native_plant_fmu() -> PathBuf {
+    let path = std::env::var_os("HESS_FMU_NATIVE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("target/fmu/native/HessPlant.fmu"));
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask package-fmu --native --out-dir target/fmu/native` \
+         (tools/test.sh does it) or set HESS_FMU_NATIVE",
         path.display()
     );
     path
