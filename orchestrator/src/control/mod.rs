@@ -105,8 +105,13 @@ pub enum Polish {
     /// Disabled, or no solver solution to polish (fallback).
     NotRun,
     /// Solved and certified: the plan is the exact optimum of the active set, which satisfies
-    /// every KKT condition of the full problem.
-    Certified { newton_iterations: u32 },
+    /// every KKT condition of the full problem. `dependent_rows`: active rows dropped as
+    /// linearly dependent on the others (a degenerate active set), 0 in the common case.
+    Certified {
+        newton_iterations: u32,
+        #[serde(default)]
+        dependent_rows: u32,
+    },
     /// Not certified: the plan is Clarabel's own solution.
     Rejected { reason: Reject },
 }

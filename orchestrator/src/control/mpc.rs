@@ -186,6 +186,7 @@ impl Mpc {
                 iterations: 0,
                 polish: Polish::Certified {
                     newton_iterations: cert.newton_iterations,
+                    dependent_rows: cert.dependent_rows,
                 },
             };
             let us = start.elapsed().as_secs_f64() * 1e6;
@@ -272,6 +273,7 @@ impl Mpc {
                 Ok(cert) => {
                     let polish = Polish::Certified {
                         newton_iterations: cert.newton_iterations,
+                        dependent_rows: cert.dependent_rows,
                     };
                     return (cert.y, Some(set), polish);
                 }
@@ -455,28 +457,42 @@ mod tests {
 
     /// The certificate never accepts a point that is not the optimum: on random instances, the
     /// optimal active set (from a cold solve + polish) perturbed by one to three random changes,
-    /// and fully random sets, are either rejected or certified at the cold optimum.
+    /// and fully random sets, are either rejected or certified at the cold optimum. A third of
+    /// the instances have SoC_b or v_SC outside its band, where active sets are often
+    /// degenerate (dependent rows dropped before the Newton solve).
     #[test]
     fn a_certified_point_is_the_optimum_whatever_the_active_set() {
         let mut rng = Rng(hess_plant::physics::NoiseRng::new(7));
-        let (mut certified_other, mut tried) = (0, 0);
+        let (mut certified_other, mut tried, mut degenerate) = (0, 0, 0);
         for prm in [
             MpcParams::mpc_minus(),
             MpcParams::mpc_plus_0p5hz(),
             MpcParams::mpc_plus_0p05hz(),
         ] {
             let mut mpc = Mpc::new(prm.clone()).expect("controller");
-            for _ in 0..60 {
-                let inp = ControllerInput {
+            for i in 0..90 {
+                let mut inp = ControllerInput {
                     t: rng.uniform(0.0, 2000.0),
                     p_demand_kw: rng.uniform(-120.0, 180.0),
                     soc_b: rng.uniform(0.2, 0.9),
                     v_sc: rng.uniform(300.0, 620.0),
                     r_s_hat: rng.uniform(0.02, 0.1),
                 };
+                if i >= 60 {
+                    // one state outside its band (the other drawn inside as above)
+                    match rng.below(4) {
+                        0 => inp.soc_b = rng.uniform(0.1, 0.2),
+                        1 => inp.soc_b = rng.uniform(0.9, 0.97),
+                        2 => inp.v_sc = rng.uniform(0.3, 0.5) * prm.limits.v_sc_max,
+                        _ => inp.v_sc = rng.uniform(0.99, 1.0) * prm.limits.v_sc_max,
+                    }
+                }
                 mpc.reset();
                 let (dec, plan) = mpc.solve(&inp).expect("valid input");
-                assert!(matches!(dec.diagnostics.polish, Polish::Certified { .. }));
+                let Polish::Certified { dependent_rows, .. } = dec.diagnostics.polish else {
+                    panic!("{inp:?}: polish {:?}", dec.diagnostics.polish);
+                };
+                degenerate += usize::from(dependent_rows > 0);
                 let plan = plan.expect("plan");
                 let best = mpc.warm.clone().expect("certified set").set;
                 let d = StepData {
@@ -530,7 +546,10 @@ mod tests {
         }
         // Some perturbed sets are still optimal (a weakly active row added or dropped): they
         // must land on the same point, which is what was checked above.
-        println!("{tried} sets tried, {certified_other} other than the optimal one certified");
+        println!(
+            "{tried} sets tried, {certified_other} other than the optimal one certified; \
+             {degenerate} optimal sets degenerate"
+        );
         assert!(tried >= 5000);
     }
 }
