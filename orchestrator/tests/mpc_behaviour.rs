@@ -336,65 +336,113 @@ fn solver_failure_falls_back_to_a_bounded_command() {
     assert!((l.i_sc_min..=l.i_sc_max).contains(&dec.command.i_sc));
 }
 
+/// Steps on the warm path, steps in all, and warm steps certified on a degenerate active set
+/// (dependent active rows dropped), over a run checked by [`warm_matches_cold`].
+struct WarmRun {
+    warm_steps: usize,
+    steps: usize,
+    degenerate_warm_steps: usize,
+}
+
+/// Run a warm and a cold controller side by side over 300 s of the Manhattan cycle from
+/// `soc_b` and v_SC = 0.9 v_max, the state moved by the warm commands; assert that every step
+/// gives the same decision and that the cold polish certifies.
+fn warm_matches_cold(prm: &MpcParams, soc_b0: f64) -> WarmRun {
+    let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
+    let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
+    let mut warm = Mpc::new(prm.clone()).expect("controller");
+    let mut cold_prm = prm.clone();
+    cold_prm.solver.warm_active_set = false;
+    let mut cold = Mpc::new(cold_prm).expect("controller");
+    let l = &prm.limits;
+    let (mut soc_b, mut e_sc) = (soc_b0, l.c_sc * (0.9 * l.v_sc_max).powi(2) / 2000.0);
+    let steps = (300.0 / prm.ts) as usize;
+    let (mut warm_steps, mut degenerate_warm_steps, mut worst) = (0, 0, 0.0f64);
+    for k in 0..steps {
+        let t = k as f64 * prm.ts;
+        let inp = ControllerInput {
+            t,
+            p_demand_kw: demand.at(t),
+            soc_b,
+            v_sc: (2000.0 * e_sc / l.c_sc).sqrt(),
+            r_s_hat: 0.05,
+        };
+        let a = warm.step(&inp).expect("step");
+        let b = cold.step(&inp).expect("step");
+        assert_eq!(b.diagnostics.path, SolvePath::Clarabel);
+        assert!(
+            matches!(b.diagnostics.polish, Polish::Certified { .. }),
+            "t = {t}: cold polish {:?}",
+            b.diagnostics.polish
+        );
+        if a.diagnostics.path == SolvePath::WarmActiveSet {
+            warm_steps += 1;
+            if let Polish::Certified { dependent_rows, .. } = a.diagnostics.polish {
+                degenerate_warm_steps += usize::from(dependent_rows > 0);
+            }
+        }
+        let d = (a.command.i_b_applied - b.command.i_b_applied)
+            .abs()
+            .max((a.command.i_sc - b.command.i_sc).abs());
+        worst = worst.max(d);
+        assert!(
+            d <= 1e-6,
+            "t = {t}: warm and cold commands differ by {d:.2e} A"
+        );
+        let (ja, jb) = (a.diagnostics.objective, b.diagnostics.objective);
+        let (ja, jb) = (ja.expect("objective"), jb.expect("objective"));
+        assert!(
+            (ja - jb).abs() <= 1e-9 * jb.abs().max(1.0),
+            "t = {t}: J {ja} vs {jb}"
+        );
+        soc_b -= prm.ts * a.command.i_b_applied / (3600.0 * l.q_b_ah);
+        e_sc -= prm.ts * inp.v_sc * a.command.i_sc / 1000.0;
+    }
+    println!(
+        "{:?} from SoC_b {soc_b0}: {warm_steps}/{steps} steps on the warm path \
+         ({degenerate_warm_steps} on a degenerate active set), worst difference {worst:.1e} A",
+        prm.injection
+    );
+    WarmRun {
+        warm_steps,
+        steps,
+        degenerate_warm_steps,
+    }
+}
+
 /// The warm path (previous step's active set, certified by the KKT conditions) returns the same
 /// decision as a cold Clarabel solve + polish, over a stretch of the Manhattan cycle with the
 /// state moved by the commands; and it is the path actually taken on most steps.
 #[test]
 fn warm_path_gives_the_cold_solution() {
-    let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
-    let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
     for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p5hz()] {
-        let mut warm = Mpc::new(prm.clone()).expect("controller");
-        let mut cold_prm = prm.clone();
-        cold_prm.solver.warm_active_set = false;
-        let mut cold = Mpc::new(cold_prm).expect("controller");
-        let l = &prm.limits;
-        let (mut soc_b, mut e_sc) = (0.6, l.c_sc * (0.9 * l.v_sc_max).powi(2) / 2000.0);
-        let steps = (300.0 / prm.ts) as usize;
-        let (mut warm_steps, mut worst) = (0, 0.0f64);
-        for k in 0..steps {
-            let t = k as f64 * prm.ts;
-            let inp = ControllerInput {
-                t,
-                p_demand_kw: demand.at(t),
-                soc_b,
-                v_sc: (2000.0 * e_sc / l.c_sc).sqrt(),
-                r_s_hat: 0.05,
-            };
-            let a = warm.step(&inp).expect("step");
-            let b = cold.step(&inp).expect("step");
-            assert_eq!(b.diagnostics.path, SolvePath::Clarabel);
-            assert!(
-                matches!(b.diagnostics.polish, Polish::Certified { .. }),
-                "t = {t}: cold polish {:?}",
-                b.diagnostics.polish
-            );
-            warm_steps += usize::from(a.diagnostics.path == SolvePath::WarmActiveSet);
-            let d = (a.command.i_b_applied - b.command.i_b_applied)
-                .abs()
-                .max((a.command.i_sc - b.command.i_sc).abs());
-            worst = worst.max(d);
-            assert!(
-                d <= 1e-6,
-                "t = {t}: warm and cold commands differ by {d:.2e} A"
-            );
-            let (ja, jb) = (a.diagnostics.objective, b.diagnostics.objective);
-            let (ja, jb) = (ja.expect("objective"), jb.expect("objective"));
-            assert!(
-                (ja - jb).abs() <= 1e-9 * jb.abs().max(1.0),
-                "t = {t}: J {ja} vs {jb}"
-            );
-            soc_b -= prm.ts * a.command.i_b_applied / (3600.0 * l.q_b_ah);
-            e_sc -= prm.ts * inp.v_sc * a.command.i_sc / 1000.0;
-        }
-        println!(
-            "{:?}: {warm_steps}/{steps} steps on the warm path, worst difference {worst:.1e} A",
-            prm.injection
-        );
+        let run = warm_matches_cold(&prm, 0.6);
         // Measured 97–99 % over the whole cycle; a broken warm path or repair shows up here.
         assert!(
-            warm_steps * 10 >= steps * 8,
-            "warm path used on only {warm_steps}/{steps} steps"
+            run.warm_steps * 10 >= run.steps * 8,
+            "warm path used on only {}/{} steps",
+            run.warm_steps,
+            run.steps
+        );
+    }
+}
+
+/// The same with the battery below and above its SoC band: MPC− then keeps i_b = 0 on many
+/// steps with all N SoC_b rows active on i_b (linearly dependent), and the warm path must
+/// certify those degenerate active sets too.
+#[test]
+fn warm_path_gives_the_cold_solution_outside_the_soc_band() {
+    for soc_b in [0.15, 0.95] {
+        let run = warm_matches_cold(&MpcParams::mpc_minus(), soc_b);
+        assert!(
+            run.warm_steps * 10 >= run.steps * 8,
+            "SoC_b {soc_b}: warm path used on only {}/{} steps",
+            run.warm_steps,
+            run.steps
+        );
+        assert!(
+            run.degenerate_warm_steps > 0,
+            "SoC_b {soc_b}: no degenerate active set on the warm path"
         );
     }
 }

@@ -2,10 +2,11 @@
 //! (tools/mpc_nlp_check.py: CasADi + IPOPT in the natural variables i_b, I_ex, i_SC,k, v_k with
 //! the bilinear SC power). Needs `HESS_PYTHON` (set by tools/test.sh) with casadi installed.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Command as Process;
 
-use orchestrator::control::{ControllerInput, Mpc, MpcParams, Plan, Polish};
+use orchestrator::control::{ControllerInput, HessLimits, Mpc, MpcParams, Plan, Polish};
 use serde_json::{Value, json};
 
 /// SplitMix64: a fixed-seed generator, enough for test cases.
@@ -83,6 +84,42 @@ fn cases(rng: &mut Rng, count: usize) -> Vec<ControllerInput> {
         .collect()
 }
 
+/// States outside the bands, which the relaxed bands admit (FORMULATION.md, "Always feasible"):
+/// SoC_b below 0.2 or above 0.9, v_SC below 0.5 or above 0.99 of v_max, one or both out. With
+/// SoC_b out and i_b = 0 optimal, all N SoC_b rows are active on the one battery variable (MPC−):
+/// a degenerate active set.
+fn out_of_band_cases(rng: &mut Rng, l: &HessLimits, count: usize) -> Vec<ControllerInput> {
+    (0..count)
+        .map(|i| {
+            let soc_low = rng.uniform(0.1, l.soc_b_min);
+            let soc_high = rng.uniform(l.soc_b_max, 0.97);
+            let soc_in = rng.uniform(0.22, 0.88);
+            let v_low = rng.uniform(0.3, l.soc_sc_min) * l.v_sc_max;
+            let v_high = rng.uniform(0.99, 1.0) * l.v_sc_max;
+            let v_in = rng.uniform(330.0, 612.0);
+            // cycle through: SoC_b low / high with v_SC inside, v_SC low / high with SoC_b
+            // inside, then the four combinations of both outside
+            let (soc_b, v_sc) = match i % 8 {
+                0 => (soc_low, v_in),
+                1 => (soc_high, v_in),
+                2 => (soc_in, v_low),
+                3 => (soc_in, v_high),
+                4 => (soc_low, v_low),
+                5 => (soc_low, v_high),
+                6 => (soc_high, v_low),
+                _ => (soc_high, v_high),
+            };
+            ControllerInput {
+                t: rng.uniform(0.0, 2000.0),
+                p_demand_kw: rng.uniform(-90.0, 130.0),
+                soc_b,
+                v_sc,
+                r_s_hat: rng.uniform(0.02, 0.1),
+            }
+        })
+        .collect()
+}
+
 /// Objective agreement required (relative).
 const OBJECTIVE_REL_TOL: f64 = 1e-6;
 /// Applied-current agreement required (A), as the issue asks. The interior-point solution alone
@@ -90,17 +127,40 @@ const OBJECTIVE_REL_TOL: f64 = 1e-6;
 /// polish (KKT solve on Clarabel's active set, active_set.rs) is what makes this hold.
 const CURRENT_TOL_A: f64 = 1e-4;
 
-fn compare(name: &str, params: MpcParams, seed: u64) {
+/// Which states to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum States {
+    /// Inside the bands, a few near the SoC_b bounds ([`cases`]).
+    InBand,
+    /// Outside the bands ([`out_of_band_cases`]).
+    OutOfBand,
+}
+
+fn compare(name: &str, params: MpcParams, seed: u64, states: States) {
     let mut mpc = Mpc::new(params.clone()).expect("controller");
     let mut rng = Rng(seed);
-    let inputs = cases(&mut rng, 240);
+    let inputs = match states {
+        States::InBand => cases(&mut rng, 240),
+        States::OutOfBand => out_of_band_cases(&mut rng, &params.limits, 160),
+    };
     let mut ours: Vec<(ControllerInput, Plan, f64, f64)> = Vec::new();
-    let mut certified = 0;
+    let (mut certified, mut degenerate) = (0, 0);
+    let mut rejected: BTreeMap<String, usize> = BTreeMap::new();
     for inp in &inputs {
         // cold: every case is a Clarabel solve + polish (the warm path has its own test)
         mpc.reset();
         let (dec, plan) = mpc.solve(inp).expect("valid input");
-        certified += usize::from(matches!(dec.diagnostics.polish, Polish::Certified { .. }));
+        match dec.diagnostics.polish {
+            Polish::Certified { dependent_rows, .. } => {
+                certified += 1;
+                degenerate += usize::from(dependent_rows > 0);
+            }
+            Polish::Rejected { reason } => {
+                println!("{name}: polish rejected ({reason:?}) for {inp:?}");
+                *rejected.entry(format!("{reason:?}")).or_default() += 1;
+            }
+            Polish::NotRun => {}
+        }
         let plan = plan.unwrap_or_else(|| {
             panic!(
                 "{name}: no solution ({:?}) for {inp:?}",
@@ -142,12 +202,18 @@ fn compare(name: &str, params: MpcParams, seed: u64) {
         }
     }
     println!(
-        "{name}: {} cases ({feasible} feasible), worst objective rel diff {worst_rel:.3e}, \
-         worst |Δ i_b applied| {worst_ib:.3e} A, worst |Δ i_SC| {worst_isc:.3e} A, \
-         polish certified {certified}",
-        ours.len()
+        "{name} ({states:?}, seed {seed}): {} cases ({feasible} feasible), worst objective rel \
+         diff {worst_rel:.3e}, worst |Δ i_b applied| {worst_ib:.3e} A, worst |Δ i_SC| \
+         {worst_isc:.3e} A, {} over tolerance, polish certified {certified} ({degenerate} with \
+         dependent active rows dropped), rejected {rejected:?}",
+        ours.len(),
+        failures.len()
     );
-    assert!(feasible >= 200, "{name}: only {feasible} feasible cases");
+    // Outside the bands the HESS often cannot serve the demand (the battery may not move further
+    // out), so only the in-band draw is required to be mostly feasible.
+    if states == States::InBand {
+        assert!(feasible >= 200, "{name}: only {feasible} feasible cases");
+    }
     // The 1e-4 A agreement rests on the polish; an uncertified case would be Clarabel's own
     // answer, ~1e-4..1e-3 A off.
     assert_eq!(
@@ -166,17 +232,27 @@ fn compare(name: &str, params: MpcParams, seed: u64) {
 
 #[test]
 fn mpc_minus_matches_ipopt() {
-    compare("MPC-", MpcParams::mpc_minus(), 1);
+    compare("MPC-", MpcParams::mpc_minus(), 1, States::InBand);
 }
 
 #[test]
 fn mpc_plus_0p5hz_matches_ipopt() {
-    compare("MPC+ 0.5 Hz", MpcParams::mpc_plus_0p5hz(), 2);
+    compare(
+        "MPC+ 0.5 Hz",
+        MpcParams::mpc_plus_0p5hz(),
+        2,
+        States::InBand,
+    );
 }
 
 #[test]
 fn mpc_plus_0p05hz_matches_ipopt() {
-    compare("MPC+ 0.05 Hz", MpcParams::mpc_plus_0p05hz(), 3);
+    compare(
+        "MPC+ 0.05 Hz",
+        MpcParams::mpc_plus_0p05hz(),
+        3,
+        States::InBand,
+    );
 }
 
 #[test]
@@ -185,5 +261,41 @@ fn mpc_plus_fixed_injection_matches_ipopt() {
         "MPC+ fixed I_ex = 3 A",
         MpcParams::mpc_plus_0p5hz().with_fixed_injection(3.0),
         4,
+        States::InBand,
+    );
+}
+
+#[test]
+fn mpc_minus_out_of_band_matches_ipopt() {
+    compare("MPC-", MpcParams::mpc_minus(), 11, States::OutOfBand);
+}
+
+#[test]
+fn mpc_plus_0p5hz_out_of_band_matches_ipopt() {
+    compare(
+        "MPC+ 0.5 Hz",
+        MpcParams::mpc_plus_0p5hz(),
+        12,
+        States::OutOfBand,
+    );
+}
+
+#[test]
+fn mpc_plus_0p05hz_out_of_band_matches_ipopt() {
+    compare(
+        "MPC+ 0.05 Hz",
+        MpcParams::mpc_plus_0p05hz(),
+        13,
+        States::OutOfBand,
+    );
+}
+
+#[test]
+fn mpc_plus_fixed_injection_out_of_band_matches_ipopt() {
+    compare(
+        "MPC+ fixed I_ex = 3 A",
+        MpcParams::mpc_plus_0p5hz().with_fixed_injection(3.0),
+        14,
+        States::OutOfBand,
     );
 }
