@@ -173,146 +173,99 @@ enum Row {
     Ineq(usize),
 }
 
-/// The pinned steps (σ_k = 0) eliminated: `y = T u`, u the free variables.
-struct Elimination {
-    pinned: Vec<usize>,
-    t: DMatrix<f64>,
-}
-
-impl Elimination {
-    /// m_k = 0 fixes `p_k = P_d − V_b (i_b + I_ex c_k) / 1000`, an affine function of the other
-    /// variables.
-    fn new(nlp: &Nlp, set: &ActiveSet) -> Self {
-        let dim = nlp.dim;
-        let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
-        let mut column = vec![usize::MAX; dim];
-        let mut free = Vec::with_capacity(dim);
-        for (j, col) in column.iter_mut().enumerate() {
-            let is_pinned = (nlp.p0..nlp.p0 + nlp.n).contains(&j) && set.sigma[j - nlp.p0] == 0;
-            if !is_pinned {
-                *col = free.len();
-                free.push(j);
-            }
-        }
-        let mut t = DMatrix::zeros(dim, free.len());
-        for (c, &j) in free.iter().enumerate() {
-            t[(j, c)] = 1.0;
-        }
-        for &k in &pinned {
-            for (j, v) in nlp.mismatch_grad(k) {
-                if j != nlp.p0 + k {
-                    // p_k = p_k + m_k(y): ∂p_k/∂y_j = ∂m_k/∂y_j for the free j.
-                    t[(nlp.p0 + k, column[j])] += v;
-                }
-            }
-        }
-        Self { pinned, t }
-    }
-
-    /// Set the pinned p_k from the free variables.
-    fn pin(&self, nlp: &Nlp, y: &mut [f64]) {
-        for &k in &self.pinned {
-            y[nlp.p0 + k] += nlp.mismatch(y, k);
-        }
-    }
-}
-
 /// Solve the KKT conditions on `set` from `y0` and certify the result.
 ///
-/// The pinned mismatches (σ_k = 0) are eliminated rather than carried as rows ([`Elimination`]),
-/// and Newton works on `[TᵀHT (JT)ᵀ; JT 0]`. Most steps are pinned in practice, so this keeps the
-/// system at a handful of rows whatever N is. Their multipliers η_k follow from stationarity in
-/// p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
-///
-/// If that matrix is singular, the active rows are reduced to a linearly independent subset and
-/// Newton runs again: the dropped rows get multiplier 0, which is one valid choice when the
+/// The pinned mismatches (σ_k = 0) are eliminated rather than carried as rows: m_k = 0 fixes
+/// `p_k = P_d − V_b (i_b + I_ex c_k) / 1000`, an affine function of the other variables, so
+/// `y = T u` with u the remaining variables, and Newton works on `[TᵀHT (JT)ᵀ; JT 0]`. Most steps
+/// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
+/// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
+pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
+    solve_on_rows(nlp, set, y0, None)
+}
+
+/// [`solve`] on the rows of `set`, or on `independent` (a subset of them) when a first attempt
+/// found the KKT matrix singular: the rows left out get multiplier 0, one valid choice when the
 /// multipliers are not unique; the certificate still checks every row of the full problem. Only
 /// a singular (degenerate) set pays for this.
-pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
-    let elim = Elimination::new(nlp, set);
-    let mut rows: Vec<Row> = Vec::with_capacity(1 + set.ineqs.len());
-    if set.balance {
-        rows.push(Row::Balance);
+fn solve_on_rows(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    y0: &[f64],
+    independent: Option<Vec<Row>>,
+) -> Result<Certified, Failure> {
+    let dim = nlp.dim;
+    let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
+    let mut column = vec![usize::MAX; dim];
+    let mut free = Vec::with_capacity(dim);
+    for (j, col) in column.iter_mut().enumerate() {
+        let is_pinned = (nlp.p0..nlp.p0 + nlp.n).contains(&j) && set.sigma[j - nlp.p0] == 0;
+        if !is_pinned {
+            *col = free.len();
+            free.push(j);
+        }
     }
-    rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
+    let d = free.len();
+    let mut t = DMatrix::zeros(dim, d);
+    for (c, &j) in free.iter().enumerate() {
+        t[(j, c)] = 1.0;
+    }
+    for &k in &pinned {
+        for (j, v) in nlp.mismatch_grad(k) {
+            if j != nlp.p0 + k {
+                // p_k = p_k + m_k(y): ∂p_k/∂y_j = ∂m_k/∂y_j for the free j.
+                t[(nlp.p0 + k, column[j])] += v;
+            }
+        }
+    }
+    let all_rows = set.ineqs.len() + usize::from(set.balance);
+    let rows = independent.unwrap_or_else(|| {
+        let mut rows = Vec::with_capacity(all_rows);
+        if set.balance {
+            rows.push(Row::Balance);
+        }
+        rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
+        rows
+    });
+    let m = rows.len();
+    // Singular: retry once on an independent subset of the rows, if that is smaller.
+    let singular = |y: &[f64]| {
+        if m == all_rows {
+            let kept = independent_rows(nlp, set, &t, &rows, y);
+            if kept.len() < m {
+                return solve_on_rows(nlp, set, y0, Some(kept));
+            }
+        }
+        Err(Failure::plain(Reject::Singular))
+    };
+    let pin = |y: &mut [f64]| {
+        for &k in &pinned {
+            y[nlp.p0 + k] += nlp.mismatch(y, k);
+        }
+    };
+
     let mut y = y0.to_vec();
-    elim.pin(nlp, &mut y);
+    pin(&mut y);
     if !nlp.in_domain(&y) {
         return Err(Failure::plain(Reject::LeftDomain));
     }
-    let mut dependent_rows = 0;
-    let newton = match newton(nlp, set, &elim, &rows, y.clone()) {
-        Err(Reject::Singular) => {
-            let independent = independent_rows(nlp, set, &elim, &rows, &y);
-            if independent.len() == rows.len() {
-                return Err(Failure::plain(Reject::Singular));
-            }
-            dependent_rows = (rows.len() - independent.len()) as u32;
-            rows = independent;
-            newton(nlp, set, &elim, &rows, y)
-        }
-        other => other,
-    };
-    let (y, lambda, iterations) = newton.map_err(Failure::plain)?;
-    let m = rows.len();
-    let mut grad = vec![0.0; nlp.dim];
-    let mut hess = DMatrix::zeros(nlp.dim, nlp.dim);
-    let mut jac = DMatrix::zeros(m, nlp.dim);
-    let mut cval = vec![0.0; m];
-    nlp.cost_derivatives(&y, &mut grad, &mut hess);
-    fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
-    let residual =
-        DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
-    let etas: Vec<f64> = elim.pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
-    if let Err((reason, repair)) = certify(
-        nlp,
-        set,
-        &rows,
-        &lambda,
-        (&elim.pinned, &etas),
-        &y,
-        nlp.gradient_scale(&grad),
-    ) {
-        return Err(Failure {
-            reason,
-            repair,
-            y: Some(y),
-        });
-    }
-    Ok(Certified {
-        y,
-        newton_iterations: iterations,
-        dependent_rows,
-    })
-}
-
-/// Newton's method on the equality system of `rows` from y (pinned, in the domain): the
-/// converged point, the multipliers of `rows` and the iteration count.
-fn newton(
-    nlp: &Nlp,
-    set: &ActiveSet,
-    elim: &Elimination,
-    rows: &[Row],
-    mut y: Vec<f64>,
-) -> Result<(Vec<f64>, Vec<f64>, u32), Reject> {
-    let (dim, d, m) = (nlp.dim, elim.t.ncols(), rows.len());
     if m > d {
-        return Err(Reject::Singular);
+        return singular(&y);
     }
-    let t = &elim.t;
     let mut grad = vec![0.0; dim];
     let mut hess = DMatrix::zeros(dim, dim);
     let mut jac = DMatrix::zeros(m, dim);
     let mut cval = vec![0.0; m];
     let mut lambda = vec![0.0; m];
     let mut iterations = 0;
+    let mut converged = false;
     while iterations < MAX_NEWTON {
         iterations += 1;
         nlp.cost_derivatives(&y, &mut grad, &mut hess);
         // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
-        fill_rows(nlp, set, rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
-        let h_u = t.transpose() * &hess * t;
-        let j_u = &jac * t;
+        fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
+        let h_u = t.transpose() * &hess * &t;
+        let j_u = &jac * &t;
         let g_u = t.transpose() * DVector::from_column_slice(&grad);
         let mut kkt = DMatrix::zeros(d + m, d + m);
         kkt.view_mut((0, 0), (d, d)).copy_from(&h_u);
@@ -332,59 +285,77 @@ fn newton(
             (hi.max(v.abs()), lo.min(v.abs()))
         });
         let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
-            return Err(Reject::Singular);
+            return singular(&y);
         };
-        let dy = t * sol.rows(0, d);
+        let dy = &t * sol.rows(0, d);
         let step = dy.amax();
         for j in 0..dim {
             y[j] += dy[j];
         }
-        elim.pin(nlp, &mut y); // exact already (the map is affine); removes rounding drift
+        pin(&mut y); // exact already (the map is affine); removes rounding drift
         for r in 0..m {
             lambda[r] = sol[d + r];
         }
         if !nlp.in_domain(&y) {
-            return Err(Reject::LeftDomain);
+            return Err(Failure::plain(Reject::LeftDomain));
         }
         let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         if step <= TOL_STEP_REL * scale {
-            return Ok((y, lambda, iterations));
+            converged = true;
+            break;
         }
     }
-    Err(Reject::NoConvergence)
+    if !converged {
+        return Err(Failure::plain(Reject::NoConvergence));
+    }
+    nlp.cost_derivatives(&y, &mut grad, &mut hess);
+    fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
+    let residual =
+        DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
+    let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
+    if let Err((reason, repair)) = certify(
+        nlp,
+        set,
+        &rows,
+        &lambda,
+        (&pinned, &etas),
+        &y,
+        nlp.gradient_scale(&grad),
+    ) {
+        return Err(Failure {
+            reason,
+            repair,
+            y: Some(y),
+        });
+    }
+    Ok(Certified {
+        y,
+        newton_iterations: iterations,
+        dependent_rows: (all_rows - m) as u32,
+    })
 }
 
-/// The rows whose gradients in the free variables (at y) are independent of the rows before
-/// them: a greedy basis by modified Gram–Schmidt in row order, so the balance row (first) is
-/// kept and ν stays its multiplier. Which of a dependent group is kept does not matter when
-/// their gradients are positive multiples of one another (the SoC_b rows of a state outside the
-/// band): any nonnegative multipliers can be moved onto the kept row.
+/// The rows whose gradients in the free variables u (`y = T u`, at y) are independent of the
+/// rows before them: a greedy basis by modified Gram–Schmidt in row order, so the balance row
+/// (first) is kept and ν stays its multiplier. Which row of a dependent group is kept does not
+/// matter when their gradients are positive multiples of one another (the SoC_b rows of a state
+/// outside its band): nonnegative multipliers can be moved onto the kept row.
 fn independent_rows(
     nlp: &Nlp,
     set: &ActiveSet,
-    elim: &Elimination,
+    t: &DMatrix<f64>,
     rows: &[Row],
     y: &[f64],
 ) -> Vec<Row> {
     let m = rows.len();
     let mut jac = DMatrix::zeros(m, nlp.dim);
-    let mut cval = vec![0.0; m];
     // λ = 0: no curvature is added to this scratch Hessian.
     let mut scratch = DMatrix::zeros(nlp.dim, nlp.dim);
-    fill_rows(
-        nlp,
-        set,
-        rows,
-        y,
-        &vec![0.0; m],
-        &mut jac,
-        &mut cval,
-        &mut scratch,
-    );
-    let j_u = jac * &elim.t;
+    let (zeros, mut cval) = (vec![0.0; m], vec![0.0; m]);
+    fill_rows(nlp, set, rows, y, &zeros, &mut jac, &mut cval, &mut scratch);
     let mut basis: Vec<DVector<f64>> = Vec::with_capacity(m);
     let mut kept = Vec::with_capacity(m);
-    for (row, g) in rows.iter().zip(j_u.row_iter()) {
+    for (row, g) in rows.iter().zip((jac * t).row_iter()) {
         let mut r = g.transpose();
         let norm = r.norm();
         for q in &basis {
@@ -463,7 +434,10 @@ fn certify(
         .map(|i| (i, nlp.ineq_value(i, y)))
         .fold((0, f64::MIN), |w, c| if c.1 > w.1 { c } else { w });
     if worst.1 > TOL_PRIMAL {
-        return primal(Some(Repair::Add(worst.0)));
+        // A violated row of the set was dropped as dependent: the set's equalities are
+        // inconsistent, and adding it again would change nothing.
+        let dropped = set.ineqs.binary_search(&worst.0).is_ok();
+        return primal((!dropped).then_some(Repair::Add(worst.0)));
     }
     if set.balance {
         for k in 0..nlp.n {
