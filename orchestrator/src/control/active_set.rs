@@ -4,14 +4,16 @@
 //! `[∇²L Jᵀ; J 0] [Δy; λ] = [−∇J; −c]` converges in a few steps; the point is then checked against
 //! *all* the KKT conditions of the full problem (primal feasibility of every constraint, signs of
 //! the multipliers, the subgradient of the L1 balance). The problem is convex (FORMULATION.md), so
-//! a point that passes is the global optimum, whatever produced the guess. Two producers:
+//! a point that passes is the global optimum, whatever produced the guess. Linearly dependent
+//! active rows (a state outside its band: all N SoC_b rows on i_b = 0) are dropped when the KKT
+//! matrix is singular; their multipliers are then 0. Two producers:
 //! - the polish: the active set read off Clarabel's solution (complementarity, `slack < τ·dual`),
 //!   which turns an interior-point answer (≈1e-4 A from the optimum: the cost is flat in i_b)
 //!   into the exact vertex of the active set;
 //! - the warm path: the previous step's certified active set, tried before Clarabel runs at all,
 //!   and repaired along the failed certificates ([`Repair`]).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::nlp::Nlp;
@@ -31,7 +33,8 @@ pub struct ActiveSet {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Reject {
-    /// The KKT matrix is singular (dependent active constraints).
+    /// The KKT matrix is singular even with the linearly dependent active rows dropped (the cost
+    /// is flat along the active set).
     Singular,
     /// Newton's method did not converge within its iteration limit.
     NoConvergence,
@@ -141,6 +144,8 @@ impl Failure {
 pub struct Certified {
     pub y: Vec<f64>,
     pub newton_iterations: u32,
+    /// Active rows dropped as linearly dependent on the others (multiplier 0).
+    pub dependent_rows: u32,
 }
 
 const MAX_NEWTON: u32 = 12;
@@ -154,8 +159,13 @@ const TOL_DUAL_REL: f64 = 1e-9;
 /// Newton stops when the step is below this (relative to max(1, |y|∞)); convergence is quadratic,
 /// so the point is then exact to ~1e-20 relative and one more solve would only confirm it.
 const TOL_STEP_REL: f64 = 1e-10;
+/// An active row is dependent when its gradient (in the free variables) lies within this
+/// (relative to its norm) of the span of the rows before it. Exact dependence leaves rounding,
+/// ~1e-16.
+const TOL_DEPENDENT_REL: f64 = 1e-9;
 
 /// One constraint row of the equality system (the pinned mismatches m_k = 0 are eliminated).
+#[derive(Debug, Clone, Copy)]
 enum Row {
     /// Σ σ_k m_k − s − ε = 0.
     Balance,
@@ -171,6 +181,19 @@ enum Row {
 /// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
 /// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
 pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
+    solve_on_rows(nlp, set, y0, None)
+}
+
+/// [`solve`] on the rows of `set`, or on `independent` (a subset of them) when a first attempt
+/// found the KKT matrix singular: the rows left out get multiplier 0, one valid choice when the
+/// multipliers are not unique; the certificate still checks every row of the full problem. Only
+/// a singular (degenerate) set pays for this.
+fn solve_on_rows(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    y0: &[f64],
+    independent: Option<Vec<Row>>,
+) -> Result<Certified, Failure> {
     let dim = nlp.dim;
     let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
     let mut column = vec![usize::MAX; dim];
@@ -195,15 +218,26 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
             }
         }
     }
-    let mut rows: Vec<Row> = Vec::with_capacity(1 + set.ineqs.len());
-    if set.balance {
-        rows.push(Row::Balance);
-    }
-    rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
+    let all_rows = set.ineqs.len() + usize::from(set.balance);
+    let rows = independent.unwrap_or_else(|| {
+        let mut rows = Vec::with_capacity(all_rows);
+        if set.balance {
+            rows.push(Row::Balance);
+        }
+        rows.extend(set.ineqs.iter().map(|&i| Row::Ineq(i)));
+        rows
+    });
     let m = rows.len();
-    if m > d {
-        return Err(Failure::plain(Reject::Singular));
-    }
+    // Singular: retry once on an independent subset of the rows, if that is smaller.
+    let singular = |y: &[f64]| {
+        if m == all_rows {
+            let kept = independent_rows(nlp, set, &t, &rows, y);
+            if kept.len() < m {
+                return solve_on_rows(nlp, set, y0, Some(kept));
+            }
+        }
+        Err(Failure::plain(Reject::Singular))
+    };
     let pin = |y: &mut [f64]| {
         for &k in &pinned {
             y[nlp.p0 + k] += nlp.mismatch(y, k);
@@ -214,6 +248,9 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
     pin(&mut y);
     if !nlp.in_domain(&y) {
         return Err(Failure::plain(Reject::LeftDomain));
+    }
+    if m > d {
+        return singular(&y);
     }
     let mut grad = vec![0.0; dim];
     let mut hess = DMatrix::zeros(dim, dim);
@@ -229,12 +266,12 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
         fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
         let h_u = t.transpose() * &hess * &t;
         let j_u = &jac * &t;
-        let g_u = t.transpose() * nalgebra::DVector::from_column_slice(&grad);
+        let g_u = t.transpose() * DVector::from_column_slice(&grad);
         let mut kkt = DMatrix::zeros(d + m, d + m);
         kkt.view_mut((0, 0), (d, d)).copy_from(&h_u);
         kkt.view_mut((d, 0), (m, d)).copy_from(&j_u);
         kkt.view_mut((0, d), (d, m)).copy_from(&j_u.transpose());
-        let mut rhs = nalgebra::DVector::zeros(d + m);
+        let mut rhs = DVector::zeros(d + m);
         for c in 0..d {
             rhs[c] = -g_u[c];
         }
@@ -248,7 +285,7 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
             (hi.max(v.abs()), lo.min(v.abs()))
         });
         let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
-            return Err(Failure::plain(Reject::Singular));
+            return singular(&y);
         };
         let dy = &t * sol.rows(0, d);
         let step = dy.amax();
@@ -273,8 +310,8 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
     }
     nlp.cost_derivatives(&y, &mut grad, &mut hess);
     fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
-    let residual = nalgebra::DVector::from_column_slice(&grad)
-        + jac.transpose() * nalgebra::DVector::from_column_slice(&lambda);
+    let residual =
+        DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
     if let Err((reason, repair)) = certify(
         nlp,
@@ -294,7 +331,43 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
     Ok(Certified {
         y,
         newton_iterations: iterations,
+        dependent_rows: (all_rows - m) as u32,
     })
+}
+
+/// The rows whose gradients in the free variables u (`y = T u`, at y) are independent of the
+/// rows before them: a greedy basis by modified Gram–Schmidt in row order, so the balance row
+/// (first) is kept and ν stays its multiplier. Which row of a dependent group is kept does not
+/// matter when their gradients are positive multiples of one another (the SoC_b rows of a state
+/// outside its band): nonnegative multipliers can be moved onto the kept row.
+fn independent_rows(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    t: &DMatrix<f64>,
+    rows: &[Row],
+    y: &[f64],
+) -> Vec<Row> {
+    let m = rows.len();
+    let mut jac = DMatrix::zeros(m, nlp.dim);
+    // λ = 0: no curvature is added to this scratch Hessian.
+    let mut scratch = DMatrix::zeros(nlp.dim, nlp.dim);
+    let (zeros, mut cval) = (vec![0.0; m], vec![0.0; m]);
+    fill_rows(nlp, set, rows, y, &zeros, &mut jac, &mut cval, &mut scratch);
+    let mut basis: Vec<DVector<f64>> = Vec::with_capacity(m);
+    let mut kept = Vec::with_capacity(m);
+    for (row, g) in rows.iter().zip((jac * t).row_iter()) {
+        let mut r = g.transpose();
+        let norm = r.norm();
+        for q in &basis {
+            r -= q * q.dot(&r);
+        }
+        let rest = r.norm();
+        if rest > TOL_DEPENDENT_REL * norm {
+            basis.push(r / rest);
+            kept.push(*row);
+        }
+    }
+    kept
 }
 
 /// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of the
@@ -361,7 +434,10 @@ fn certify(
         .map(|i| (i, nlp.ineq_value(i, y)))
         .fold((0, f64::MIN), |w, c| if c.1 > w.1 { c } else { w });
     if worst.1 > TOL_PRIMAL {
-        return primal(Some(Repair::Add(worst.0)));
+        // A violated row of the set was dropped as dependent: the set's equalities are
+        // inconsistent, and adding it again would change nothing.
+        let dropped = set.ineqs.binary_search(&worst.0).is_ok();
+        return primal((!dropped).then_some(Repair::Add(worst.0)));
     }
     if set.balance {
         for k in 0..nlp.n {
