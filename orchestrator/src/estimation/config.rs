@@ -144,7 +144,29 @@ pub struct Step1Config {
     pub r_s_std0_ohm: f64,
     /// Random-walk intensity of `R_s` (Ω/√s).
     pub r_s_rw_ohm: f64,
+    /// Model the RC pair as a combination of first-order lags of the time constants
+    /// `rc_time_constants_s` with estimated coefficients (Ω). Not in the paper; off, the filter is
+    /// the paper's `R_s` KF, biased by the RC pair's in-phase response (see [`super::kf_rs`]).
+    pub rc_regressor: bool,
+    /// Time constants of the lag basis (s), spanning the RC pairs a cell may have.
+    pub rc_time_constants_s: [f64; RC_BASIS],
+    /// Initial standard deviation of each basis coefficient (Ω); their initial value is 0.
+    pub rc_std0_ohm: f64,
+    /// Random-walk intensity of each basis coefficient (Ω/√s).
+    pub rc_rw_ohm: f64,
+    /// Model the high-passed OCV drift `−g · HP(∫ i dt)` with an estimated gain
+    /// `g = (dv_OC/dz) η / (3600 Q)` (V/(A s)), as step 2 does. Not in the paper.
+    pub ocv_drift_regressor: bool,
+    /// Initial value of `g` (V/(A s)): `dv_OC/dz` at 50 % SoC, Q = 2 Ah (the initial guesses).
+    pub g0: f64,
+    /// Initial standard deviation of `g` (V/(A s)).
+    pub g_std0: f64,
+    /// Random-walk intensity of `g` (V/(A s)/√s).
+    pub g_rw: f64,
 }
+
+/// Size of step 1's lag basis.
+pub const RC_BASIS: usize = 4;
 
 impl Default for Step1Config {
     fn default() -> Self {
@@ -152,6 +174,14 @@ impl Default for Step1Config {
             cutoff_hz: 0.1,
             r_s_std0_ohm: 0.1,
             r_s_rw_ohm: 3e-6,
+            rc_regressor: true,
+            rc_time_constants_s: [5.0, 15.0, 45.0, 135.0],
+            rc_std0_ohm: 0.05,
+            rc_rw_ohm: 1e-6,
+            ocv_drift_regressor: true,
+            g0: 8.0e-5,
+            g_std0: 2.0e-4,
+            g_rw: 1e-7,
         }
     }
 }
@@ -355,6 +385,7 @@ impl EstimatorConfig {
             ("model.ocv.k2", o.k2),
             ("model.ocv.k3", o.k3),
             ("model.ocv.k4", o.k4),
+            ("step1.g0", self.step1.g0),
             ("step2.g0", self.step2.g0),
             ("initial.v_c_v", self.initial.v_c_v),
         ] {
@@ -379,6 +410,22 @@ impl EstimatorConfig {
             ("bounds.inv_q_min_per_ah", b.inv_q_min_per_ah),
             ("gating.window_s", self.gating.window_s),
             ("step1.cutoff_hz", self.step1.cutoff_hz),
+            (
+                "step1.rc_time_constants_s[0]",
+                self.step1.rc_time_constants_s[0],
+            ),
+            (
+                "step1.rc_time_constants_s[1]",
+                self.step1.rc_time_constants_s[1],
+            ),
+            (
+                "step1.rc_time_constants_s[2]",
+                self.step1.rc_time_constants_s[2],
+            ),
+            (
+                "step1.rc_time_constants_s[3]",
+                self.step1.rc_time_constants_s[3],
+            ),
             ("step1.r_s_std0_ohm", self.step1.r_s_std0_ohm),
             ("step2.cutoff_hz", self.step2.cutoff_hz),
             ("step2.v_c_std0_v", self.step2.v_c_std0_v),
@@ -395,6 +442,10 @@ impl EstimatorConfig {
         for (name, v) in [
             ("gating.min_current_rms_a", self.gating.min_current_rms_a),
             ("step1.r_s_rw_ohm", self.step1.r_s_rw_ohm),
+            ("step1.rc_std0_ohm", self.step1.rc_std0_ohm),
+            ("step1.rc_rw_ohm", self.step1.rc_rw_ohm),
+            ("step1.g_std0", self.step1.g_std0),
+            ("step1.g_rw", self.step1.g_rw),
             ("step2.g_std0", self.step2.g_std0),
             ("step2.v_c_rw_v", self.step2.v_c_rw_v),
             ("step2.r_t_rw_ohm", self.step2.r_t_rw_ohm),
