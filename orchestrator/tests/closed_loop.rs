@@ -103,6 +103,38 @@ fn sequential_with_injection_identifies_r_s_and_soc_better_than_the_baseline() {
     );
 }
 
+/// `R̂_s − R_s` (mΩ) at the last sample of step 1 of the `sic` arm.
+fn step1_final_error_mohm(r: &ArmResult) -> f64 {
+    let last = r
+        .samples
+        .iter()
+        .rfind(|s| {
+            s.estimator_step == Some(orchestrator::estimation::EstimatorStep::Step1Resistance)
+        })
+        .expect("step 1 samples");
+    1e3 * (last.r_s_hat - last.r_s_cell)
+}
+
+/// Step 1 without the RC pair's bias: with the lag basis (the default) R̂_s ends step 1 within
+/// 0.1 mΩ of the truth on the drive cycle; the paper's filter (no basis, no OCV-drift regressor),
+/// on the same run otherwise, is ≈ 0.5 mΩ high: the RC pair's in-phase response to the cycle's
+/// low-frequency current, read as ohmic resistance.
+#[test]
+fn step1_ends_without_the_rc_bias() {
+    let ours = step1_final_error_mohm(arm(run(), "sic"));
+    let mut cfg = short_config();
+    cfg.estimator.step1.rc_regressor = false;
+    cfg.estimator.step1.ocv_drift_regressor = false;
+    let (_, specs) = arm_specs(&cfg).unwrap();
+    let sic: Vec<ArmSpec> = specs.into_iter().filter(|s| s.name == "sic").collect();
+    let paper = step1_final_error_mohm(&run_arms(&sic, true)[0]);
+    println!(
+        "R_s error at the end of step 1: {ours:+.4} mΩ (paper's step-1 filter: {paper:+.4} mΩ)"
+    );
+    assert!(ours.abs() < 0.1, "{ours}");
+    assert!(paper > 0.3, "the bias the basis removes: {paper}");
+}
+
 #[test]
 fn the_injected_lines_are_in_the_battery_current() {
     let s = &run().summary;
