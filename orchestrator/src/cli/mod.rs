@@ -10,6 +10,7 @@ pub mod mpc;
 pub mod run;
 mod simulate;
 mod sweep;
+mod tune;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -36,6 +37,8 @@ enum Command {
     Reproduce(run::ReproduceArgs),
     /// The trade-off study over I_ex, noise and seeds (`hess sweep merge` joins shards)
     Sweep(sweep::Args),
+    /// Tune an estimator (multi-scale EKF, sequential) on tuning runs by one stated procedure
+    Tune(tune::Args),
 }
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
@@ -49,6 +52,7 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Reproduce(args) => run::reproduce(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Tune(args) => tune::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

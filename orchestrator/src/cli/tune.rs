@@ -1,0 +1,105 @@
+//! `hess tune`: tune an estimator's knobs on tuning runs (another cycle, other seeds) by the one
+//! procedure of [`crate::tune`], and write the result as a configuration section.
+
+use std::path::PathBuf;
+
+use clap::{Args as ClapArgs, ValueEnum};
+
+use crate::runner::config::{PAPER_PRESET, RunConfig};
+use crate::scenario::DriveCycle;
+use crate::tune::{Target, record, to_toml, tune};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Which {
+    /// The baseline's multi-scale EKF: writes `[baseline_tuned]`.
+    MultiScale,
+    /// The SIC arm's sequential estimator: writes `[estimator]` keys.
+    Sequential,
+    /// Both, with the same budget each.
+    Both,
+}
+
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Base experiment (default: the built-in paper preset).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Plant FMU (overrides `plant.fmu`).
+    #[arg(long)]
+    pub fmu: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "both")]
+    pub estimator: Which,
+    /// Tuning cycle: a built-in other than the evaluation's, or a file.
+    #[arg(long, default_value = "nybus")]
+    pub cycle: String,
+    /// Tuning noise seeds (not the evaluation's).
+    #[arg(long, value_delimiter = ',', default_value = "101,102,103")]
+    pub seeds: Vec<i32>,
+    /// Objective evaluations per estimator.
+    #[arg(long, default_value_t = 1000)]
+    pub budget: usize,
+    /// Where to write the tuned section(s).
+    #[arg(long, default_value = "out/tune/tuned.toml")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<(), String> {
+    let mut cfg = match &args.config {
+        Some(p) => RunConfig::from_file(p)?,
+        None => RunConfig::from_toml("presets/paper.toml (built in)", PAPER_PRESET)?,
+    };
+    if let Some(fmu) = &args.fmu {
+        cfg.plant.fmu = fmu.clone();
+    }
+    if args.seeds.contains(&cfg.plant.seed) {
+        return Err(format!(
+            "--seeds {:?} contains the evaluation seed {} (plant.seed): tune on other seeds",
+            args.seeds, cfg.plant.seed
+        ));
+    }
+    if args.cycle == cfg.scenario.cycle {
+        return Err(format!(
+            "--cycle {} is the evaluation cycle: tune on another",
+            args.cycle
+        ));
+    }
+    // As long a run as the evaluation's, in whole tuning cycles.
+    let eval = DriveCycle::load(&cfg.scenario.cycle).map_err(|e| e.to_string())?;
+    let tuning = DriveCycle::load(&args.cycle).map_err(|e| e.to_string())?;
+    let length = eval.duration() * cfg.scenario.cycles as f64;
+    cfg.scenario.cycles = (length / tuning.duration()).ceil().max(1.0) as usize;
+    cfg.scenario.cycle = args.cycle.clone();
+    cfg.validate()?;
+    let targets: &[Target] = match args.estimator {
+        Which::MultiScale => &[Target::MultiScale],
+        Which::Sequential => &[Target::Sequential],
+        Which::Both => &[Target::MultiScale, Target::Sequential],
+    };
+    let mut text = String::new();
+    for &target in targets {
+        eprintln!(
+            "tune: recording arm `{}` on `{}` ({} cycles), seeds {:?}",
+            target.arm(),
+            args.cycle,
+            cfg.scenario.cycles,
+            args.seeds
+        );
+        let traces = record(&cfg, target, &args.seeds)?;
+        let t = tune(target, &cfg.estimator, &traces, args.budget);
+        println!(
+            "{}: objective {:.2} % -> {:.2} % in {} evaluations",
+            target.arm(),
+            100.0 * t.before.total(),
+            100.0 * t.after.total(),
+            t.evaluations
+        );
+        text.push_str(&to_toml(&t, &args.cycle));
+        text.push('\n');
+    }
+    if let Some(dir) = args.out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    std::fs::write(&args.out, &text).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}

@@ -1,0 +1,400 @@
+//! `hess tune`: the same tuning procedure for each estimator, so that a comparison gives the
+//! method we beat the effort we give our own.
+//!
+//! **Data.** The arm of the estimator (`baseline`: MPC− with the multi-scale EKF; `sic`: the SIC
+//! sequence with the sequential estimator) is run closed loop over the plant FMU on a *tuning*
+//! scenario: another built-in cycle than the evaluation's and other noise seeds. Its measurements
+//! `(t, i_cell, v_cell)` and the plant's truth are recorded once; every candidate tuning is then
+//! replayed on them. For the multi-scale EKF the replay is exact (MPC− does not see its
+//! estimates). For the sequential estimator it is exact up to the R̂_s fed back to MPC+, which
+//! changes the currents by a fraction of a percent; the switch times are the configured durations.
+//!
+//! **Objective** (smaller is better): the sum over the estimator's parameters of the RMS error
+//! relative to the truth, each over its window, averaged over the tuning seeds:
+//! `J = Σ_θ RMS((θ̂ − θ)/θ)` for θ ∈ {R_s, R_t, τ, Q, SoC}. Windows: the whole run for the
+//! multi-scale EKF (it estimates everything at once); step 1 for R_s, step 2 for R_t and τ, step 3
+//! for SoC and Q for the sequential estimator (each step's own job). A replay that fails
+//! numerically scores +∞.
+//!
+//! **Search.** Nelder–Mead on the base-10 logarithms of the knobs (every knob is a positive
+//! scale: initial standard deviations, random-walk intensities, the trust region), from the
+//! configured values, initial simplex ±0.5 decade, standard coefficients (1, 2, 0.5, 0.5). It is
+//! deterministic: the same data and budget give the same result bit for bit. The **budget** is a
+//! number of objective evaluations, the same for both estimators by default.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::estimation::{
+    Estimates, EstimationError, Estimator, EstimatorConfig, EstimatorStep, Measurement,
+    MultiScaleEkf, SequentialEstimator,
+};
+use crate::runner::config::RunConfig;
+use crate::runner::experiment::arm_specs;
+use crate::runner::{ArmResult, run_arm};
+
+mod nelder_mead;
+pub use nelder_mead::{Minimum, nelder_mead};
+
+/// Which estimator is tuned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Target {
+    /// The baseline's multi-scale EKF (arm `baseline`).
+    MultiScale,
+    /// The sequential estimator of the SIC arm (arm `sic`).
+    Sequential,
+}
+
+impl Target {
+    pub fn arm(self) -> &'static str {
+        match self {
+            Target::MultiScale => "baseline",
+            Target::Sequential => "sic",
+        }
+    }
+}
+
+/// One recorded sample: what the estimator saw and the truth behind it.
+#[derive(Debug, Clone, Copy)]
+pub struct TraceSample {
+    pub m: Measurement,
+    pub r_s: f64,
+    pub r_t: f64,
+    pub tau: f64,
+    pub q_ah: f64,
+    pub soc: f64,
+}
+
+/// The recorded run of one tuning seed.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    pub seed: i32,
+    pub samples: Vec<TraceSample>,
+}
+
+impl Trace {
+    pub fn from_arm(seed: i32, r: &ArmResult) -> Self {
+        let samples = r
+            .samples
+            .iter()
+            .map(|s| TraceSample {
+                m: Measurement {
+                    t: s.t,
+                    i_cell: s.i_cell,
+                    v_cell: s.v_cell,
+                },
+                r_s: s.r_s_cell,
+                r_t: s.r_t_cell,
+                tau: s.tau_cell,
+                q_ah: s.q_cell_ah,
+                soc: s.soc_cell,
+            })
+            .collect();
+        Self { seed, samples }
+    }
+}
+
+/// A tuning knob: a positive configuration value, by its key in the `[estimator]` table.
+#[derive(Clone, Copy)]
+pub struct Knob {
+    pub key: &'static str,
+    get: fn(&EstimatorConfig) -> f64,
+    set: fn(&mut EstimatorConfig, f64),
+}
+
+macro_rules! knob {
+    ($key:literal, $($field:ident).+) => {
+        Knob {
+            key: $key,
+            get: |c| c.$($field).+,
+            set: |c, v| c.$($field).+ = v,
+        }
+    };
+}
+
+/// The knobs of each estimator: its initial uncertainties and random-walk intensities (and the
+/// multi-scale EKF's trust region), every one that shapes how fast and how noisily it converges.
+pub fn knobs(target: Target) -> Vec<Knob> {
+    match target {
+        Target::MultiScale => vec![
+            knob!("step1.r_s_std0_ohm", step1.r_s_std0_ohm),
+            knob!("step2.r_t_std0_ohm", step2.r_t_std0_ohm),
+            knob!("step2.tau_std0_s", step2.tau_std0_s),
+            knob!("step3.inv_q_std0_per_ah", step3.inv_q_std0_per_ah),
+            knob!("step3.soc_std0", step3.soc_std0),
+            knob!("step1.r_s_rw_ohm", step1.r_s_rw_ohm),
+            knob!("step2.r_t_rw_ohm", step2.r_t_rw_ohm),
+            knob!("step2.tau_rw_s", step2.tau_rw_s),
+            knob!("step3.inv_q_rw_per_ah", step3.inv_q_rw_per_ah),
+            knob!("step3.soc_rw", step3.soc_rw),
+            knob!("step3.v_c_rw_v", step3.v_c_rw_v),
+            knob!("step3.inv_q_max_soc_std", step3.inv_q_max_soc_std),
+            knob!("multiscale.max_rel_step", multiscale.max_rel_step),
+        ],
+        Target::Sequential => vec![
+            knob!("step1.r_s_std0_ohm", step1.r_s_std0_ohm),
+            knob!("step1.r_s_rw_ohm", step1.r_s_rw_ohm),
+            knob!("step1.rc_std0_ohm", step1.rc_std0_ohm),
+            knob!("step2.r_t_std0_ohm", step2.r_t_std0_ohm),
+            knob!("step2.tau_std0_s", step2.tau_std0_s),
+            knob!("step2.v_c_rw_v", step2.v_c_rw_v),
+            knob!("step2.r_t_rw_ohm", step2.r_t_rw_ohm),
+            knob!("step2.tau_rw_s", step2.tau_rw_s),
+            knob!("step3.inv_q_std0_per_ah", step3.inv_q_std0_per_ah),
+            knob!("step3.soc_std0", step3.soc_std0),
+            knob!("step3.soc_rw", step3.soc_rw),
+            knob!("step3.v_c_rw_v", step3.v_c_rw_v),
+            knob!("step3.inv_q_max_soc_std", step3.inv_q_max_soc_std),
+        ],
+    }
+}
+
+/// The objective's terms on one configuration, averaged over the traces.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Score {
+    /// RMS relative errors over each parameter's window.
+    pub r_s: f64,
+    pub r_t: f64,
+    pub tau: f64,
+    pub q: f64,
+    pub soc: f64,
+}
+
+impl Score {
+    pub fn total(&self) -> f64 {
+        self.r_s + self.r_t + self.tau + self.q + self.soc
+    }
+
+    const INFINITE: Score = Score {
+        r_s: f64::INFINITY,
+        r_t: f64::INFINITY,
+        tau: f64::INFINITY,
+        q: f64::INFINITY,
+        soc: f64::INFINITY,
+    };
+}
+
+/// Running sum of squared relative errors.
+#[derive(Default, Clone, Copy)]
+struct Rms {
+    sum: f64,
+    n: usize,
+}
+
+impl Rms {
+    fn push(&mut self, est: f64, truth: f64) {
+        self.sum += ((est - truth) / truth).powi(2);
+        self.n += 1;
+    }
+    fn value(&self) -> f64 {
+        if self.n == 0 {
+            f64::INFINITY
+        } else {
+            (self.sum / self.n as f64).sqrt()
+        }
+    }
+}
+
+fn replay_one(
+    target: Target,
+    cfg: &EstimatorConfig,
+    trace: &Trace,
+) -> Result<Score, EstimationError> {
+    let mut est: Box<dyn Estimator> = match target {
+        Target::MultiScale => Box::new(MultiScaleEkf::new(cfg)?),
+        Target::Sequential => Box::new(SequentialEstimator::new(cfg.clone())?),
+    };
+    let mut rms = [Rms::default(); 5];
+    for s in &trace.samples {
+        est.update(&s.m)?;
+        let e: Estimates = est.estimates();
+        let window = |step: EstimatorStep| target == Target::MultiScale || e.step == step;
+        if window(EstimatorStep::Step1Resistance) {
+            rms[0].push(e.r_s_hat, s.r_s);
+        }
+        if window(EstimatorStep::Step2RcPair) {
+            rms[1].push(e.r_t_hat, s.r_t);
+            rms[2].push(e.tau_hat, s.tau);
+        }
+        if window(EstimatorStep::Step3SocCapacity) {
+            rms[3].push(e.q_hat_ah, s.q_ah);
+            rms[4].push(e.soc_hat, s.soc);
+        }
+    }
+    let [r_s, r_t, tau, q, soc] = rms.map(|r| r.value());
+    Ok(Score {
+        r_s,
+        r_t,
+        tau,
+        q,
+        soc,
+    })
+}
+
+/// The objective's terms for `cfg`, averaged over `traces`; +∞ if any replay fails.
+pub fn score(target: Target, cfg: &EstimatorConfig, traces: &[Trace]) -> Score {
+    let mut sum = Score::default();
+    for trace in traces {
+        let Ok(s) = replay_one(target, cfg, trace) else {
+            return Score::INFINITE;
+        };
+        sum.r_s += s.r_s;
+        sum.r_t += s.r_t;
+        sum.tau += s.tau;
+        sum.q += s.q;
+        sum.soc += s.soc;
+    }
+    let n = traces.len() as f64;
+    Score {
+        r_s: sum.r_s / n,
+        r_t: sum.r_t / n,
+        tau: sum.tau / n,
+        q: sum.q / n,
+        soc: sum.soc / n,
+    }
+}
+
+/// Record the arm of `target` on `cfg` (the tuning scenario) for each seed.
+pub fn record(cfg: &RunConfig, target: Target, seeds: &[i32]) -> Result<Vec<Trace>, String> {
+    let mut traces = Vec::new();
+    for &seed in seeds {
+        let mut c = cfg.clone();
+        c.plant.seed = seed;
+        let (_, specs) = arm_specs(&c)?;
+        let spec = specs
+            .iter()
+            .find(|s| s.name == target.arm())
+            .ok_or_else(|| format!("no arm `{}`", target.arm()))?;
+        let r = run_arm(spec, |_| {});
+        if let Some(e) = &r.error {
+            return Err(format!(
+                "tuning run of arm `{}` (seed {seed}) stopped: {e}",
+                spec.name
+            ));
+        }
+        traces.push(Trace::from_arm(seed, &r));
+    }
+    Ok(traces)
+}
+
+/// What a tuning found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Tuned {
+    pub target: Target,
+    pub budget: usize,
+    pub evaluations: usize,
+    pub seeds: Vec<i32>,
+    pub before: Score,
+    pub after: Score,
+    /// `(key, configured value, tuned value)`.
+    pub values: Vec<(String, f64, f64)>,
+    #[serde(skip)]
+    pub config: EstimatorConfig,
+}
+
+/// Tune `target`'s knobs on `traces`, starting from `start`, with `budget` objective evaluations.
+pub fn tune(target: Target, start: &EstimatorConfig, traces: &[Trace], budget: usize) -> Tuned {
+    let ks = knobs(target);
+    let apply = |x: &[f64]| {
+        let mut c = start.clone();
+        for (k, v) in ks.iter().zip(x) {
+            (k.set)(&mut c, 10f64.powf(*v));
+        }
+        c
+    };
+    let x0: Vec<f64> = ks.iter().map(|k| (k.get)(start).log10()).collect();
+    let f = |x: &[f64]| {
+        let c = apply(x);
+        if c.validate().is_err() {
+            return f64::INFINITY;
+        }
+        score(target, &c, traces).total()
+    };
+    let min = nelder_mead(f, &x0, 0.5, budget);
+    // Written with 4 significant digits; the scores are those of the written values.
+    let mut config = start.clone();
+    for (k, v) in ks.iter().zip(&min.x) {
+        (k.set)(&mut config, round_sig(10f64.powf(*v), 4));
+    }
+    Tuned {
+        target,
+        budget,
+        evaluations: min.evaluations,
+        seeds: traces.iter().map(|t| t.seed).collect(),
+        before: score(target, start, traces),
+        after: score(target, &config, traces),
+        values: ks
+            .iter()
+            .map(|k| (k.key.to_string(), (k.get)(start), (k.get)(&config)))
+            .collect(),
+        config,
+    }
+}
+
+fn round_sig(x: f64, digits: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+/// The tuned values as a TOML section: `[baseline_tuned]` (the baseline arm's estimator, over
+/// `[estimator]`) for the multi-scale EKF, `[estimator]` keys for the sequential estimator, with
+/// the procedure and the scores as comments.
+pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
+    let mut s = String::new();
+    let pct = |x: f64| 100.0 * x;
+    let _ = writeln!(
+        s,
+        "# `hess tune --estimator {}`: Nelder-Mead on log10 of {} knobs, {} of {} evaluations,\n\
+         # on the `{}` arm replayed over cycle `{tuning_cycle}`, seeds {:?}.\n\
+         # Objective: sum of RMS relative errors (R_s, R_t, tau, Q, SoC) over their windows,\n\
+         # {:.2} % before, {:.2} % after (R_s {:.2} -> {:.2}, R_t {:.2} -> {:.2}, tau {:.2} -> {:.2},\n\
+         # Q {:.2} -> {:.2}, SoC {:.2} -> {:.2} %).",
+        match t.target {
+            Target::MultiScale => "multi-scale",
+            Target::Sequential => "sequential",
+        },
+        t.values.len(),
+        t.evaluations,
+        t.budget,
+        t.target.arm(),
+        t.seeds,
+        pct(t.before.total()),
+        pct(t.after.total()),
+        pct(t.before.r_s),
+        pct(t.after.r_s),
+        pct(t.before.r_t),
+        pct(t.after.r_t),
+        pct(t.before.tau),
+        pct(t.after.tau),
+        pct(t.before.q),
+        pct(t.after.q),
+        pct(t.before.soc),
+        pct(t.after.soc),
+    );
+    let section = match t.target {
+        Target::MultiScale => "baseline_tuned",
+        Target::Sequential => "estimator",
+    };
+    let mut tables: Vec<&str> = t
+        .values
+        .iter()
+        .map(|(k, ..)| k.split_once('.').expect("knob keys are table.field").0)
+        .collect();
+    tables.dedup();
+    tables.sort();
+    tables.dedup();
+    for table in tables {
+        let _ = writeln!(s, "\n[{section}.{table}]");
+        for (key, before, after) in &t.values {
+            if let Some(field) = key.strip_prefix(table).and_then(|k| k.strip_prefix('.')) {
+                let _ = writeln!(s, "{field} = {after:e}   # configured: {before:e}");
+            }
+        }
+    }
+    s
+}
