@@ -3,6 +3,9 @@
 //! the bilinear SC power). Needs `HESS_PYTHON` (set by tools/test.sh) with casadi installed.
 
 use std::collections::BTreeMap;
+#[path = "../../tests/src/seed.rs"]
+mod seed;
+
 use std::path::PathBuf;
 use std::process::Command as Process;
 
@@ -137,6 +140,7 @@ enum States {
 }
 
 fn compare(name: &str, params: MpcParams, seed: u64, states: States) {
+    let seed = seed::test_seed(&format!("mpc_optimality {name} {states:?}"), seed);
     let mut mpc = Mpc::new(params.clone()).expect("controller");
     let mut rng = Rng(seed);
     let inputs = match states {

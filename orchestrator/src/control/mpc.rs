@@ -440,6 +440,10 @@ impl Controller for Mpc {
 }
 
 #[cfg(test)]
+#[path = "../../../tests/src/seed.rs"]
+mod seed;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::control::ControllerInput;
@@ -462,7 +466,11 @@ mod tests {
     /// degenerate (dependent rows dropped before the Newton solve).
     #[test]
     fn a_certified_point_is_the_optimum_whatever_the_active_set() {
-        let mut rng = Rng(hess_plant::physics::NoiseRng::new(7));
+        let seed = seed::test_seed(
+            "a_certified_point_is_the_optimum_whatever_the_active_set",
+            7,
+        );
+        let mut rng = Rng(hess_plant::physics::NoiseRng::new(seed));
         let (mut certified_other, mut tried, mut degenerate) = (0, 0, 0);
         for prm in [
             MpcParams::mpc_minus(),
