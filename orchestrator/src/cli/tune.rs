@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use clap::{Args as ClapArgs, ValueEnum};
 
 use crate::runner::config::{PAPER_PRESET, RunConfig};
-use crate::scenario::DriveCycle;
 use crate::tune::{Target, record, to_toml, tune};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -29,9 +28,9 @@ pub struct Args {
     pub fmu: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "both")]
     pub estimator: Which,
-    /// Tuning cycle: a built-in other than the evaluation's, or a file.
-    #[arg(long, default_value = "nybus")]
-    pub cycle: String,
+    /// Tuning cycles: built-ins other than the evaluation's, or files.
+    #[arg(long, value_delimiter = ',', default_value = "nybus,cbdbus")]
+    pub cycles: Vec<String>,
     /// Tuning noise seeds (not the evaluation's).
     #[arg(long, value_delimiter = ',', default_value = "101,102,103")]
     pub seeds: Vec<i32>,
@@ -57,19 +56,20 @@ pub fn run(args: &Args) -> Result<(), String> {
             args.seeds, cfg.plant.seed
         ));
     }
-    if args.cycle == cfg.scenario.cycle {
+    if args.cycles.contains(&cfg.scenario.cycle) {
         return Err(format!(
-            "--cycle {} is the evaluation cycle: tune on another",
-            args.cycle
+            "--cycles {:?} contains the evaluation cycle {}: tune on others",
+            args.cycles, cfg.scenario.cycle
         ));
     }
-    // As long a run as the evaluation's, in whole tuning cycles.
-    let eval = DriveCycle::load(&cfg.scenario.cycle).map_err(|e| e.to_string())?;
-    let tuning = DriveCycle::load(&args.cycle).map_err(|e| e.to_string())?;
-    let length = eval.duration() * cfg.scenario.cycles as f64;
-    cfg.scenario.cycles = (length / tuning.duration()).ceil().max(1.0) as usize;
-    cfg.scenario.cycle = args.cycle.clone();
-    cfg.validate()?;
+    // Each tuning run has as many cycles as the evaluation's (its steps follow its cycle).
+    let mut runs = Vec::new();
+    for name in &args.cycles {
+        let mut c = cfg.clone();
+        c.scenario.cycle = name.clone();
+        c.validate()?;
+        runs.push(c);
+    }
     let targets: &[Target] = match args.estimator {
         Which::MultiScale => &[Target::MultiScale],
         Which::Sequential => &[Target::Sequential],
@@ -77,14 +77,17 @@ pub fn run(args: &Args) -> Result<(), String> {
     };
     let mut text = String::new();
     for &target in targets {
-        eprintln!(
-            "tune: recording arm `{}` on `{}` ({} cycles), seeds {:?}",
-            target.arm(),
-            args.cycle,
-            cfg.scenario.cycles,
-            args.seeds
-        );
-        let traces = record(&cfg, target, &args.seeds)?;
+        let mut traces = Vec::new();
+        for c in &runs {
+            eprintln!(
+                "tune: recording arm `{}` on `{}` ({} cycles), seeds {:?}",
+                target.arm(),
+                c.scenario.cycle,
+                c.scenario.cycles,
+                args.seeds
+            );
+            traces.extend(record(c, target, &args.seeds)?);
+        }
         let t = tune(target, &cfg.estimator, &traces, args.budget);
         println!(
             "{}: objective {:.2} % -> {:.2} % in {} evaluations",
@@ -93,7 +96,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             100.0 * t.after.total(),
             t.evaluations
         );
-        text.push_str(&to_toml(&t, &args.cycle));
+        text.push_str(&to_toml(&t, &args.cycles.join(", ")));
         text.push('\n');
     }
     if let Some(dir) = args.out.parent() {

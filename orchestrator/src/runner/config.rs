@@ -25,6 +25,11 @@ pub struct RunConfig {
     pub plant: PlantConfig,
     pub controller: ControllerConfig,
     pub estimator: EstimatorConfig,
+    /// The baseline as tuned (`hess tune`): `[estimator]` keys that differ for the multi-scale
+    /// EKF of an extra arm `baseline-tuned`, beside the `baseline` arm as described (which reads
+    /// `[estimator]` like the SIC arm). Absent: no extra arm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_tuned: Option<toml::Table>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,6 +79,7 @@ impl Default for RunConfig {
             plant: PlantConfig::default(),
             controller: ControllerConfig::default(),
             estimator: EstimatorConfig::default(),
+            baseline_tuned: None,
         }
     }
 }
@@ -165,7 +171,35 @@ impl RunConfig {
         self.estimator
             .validate()
             .map_err(|e| format!("estimator: {e}"))?;
+        self.baseline_tuned_estimator()?;
         Ok(())
+    }
+
+    /// The estimator configuration of the `baseline-tuned` arm: `[baseline_tuned]` over
+    /// `[estimator]`, key by key (`None` without `[baseline_tuned]`).
+    pub fn baseline_tuned_estimator(&self) -> Result<Option<EstimatorConfig>, String> {
+        let Some(patch) = &self.baseline_tuned else {
+            return Ok(None);
+        };
+        let mut base = toml::Table::try_from(&self.estimator).map_err(|e| e.to_string())?;
+        merge(&mut base, patch);
+        let cfg: EstimatorConfig = base
+            .try_into()
+            .map_err(|e| format!("baseline_tuned: {e}"))?;
+        cfg.validate().map_err(|e| format!("baseline_tuned: {e}"))?;
+        Ok(Some(cfg))
+    }
+}
+
+/// `patch` over `base`, recursively for tables.
+fn merge(base: &mut toml::Table, patch: &toml::Table) {
+    for (k, v) in patch {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(p)) => merge(b, p),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
     }
 }
 

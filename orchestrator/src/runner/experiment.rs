@@ -9,7 +9,8 @@
 //! | `mpc-plus-0.05hz` | MPC+ 0.05 Hz | none (nominal R_s) | 1 cycle |
 //! | `mpc-minus-0.2s` | MPC− with the T_s and λ1 of MPC+ 0.5 Hz | none | 1 cycle |
 //! | `sic` | MPC+ 0.5 Hz → MPC+ 0.05 Hz → MPC−, following the estimator | sequential, R̂_s fed back | `cycles` |
-//! | `baseline` | MPC− | multi-scale EKF | `cycles` |
+//! | `baseline` | MPC− | multi-scale EKF as described (`[estimator]`) | `cycles` |
+//! | `baseline-tuned` | MPC− | multi-scale EKF as tuned (`[baseline_tuned]`, if set) | `cycles` |
 //!
 //! The one-cycle arms compare energy from the same initial state (the paper's Figs. 4–6). The
 //! paper's MPC+ 0.5 Hz differs from its MPC− in three ways at once (injection, T_s = 0.2 s,
@@ -105,6 +106,17 @@ pub fn arm_specs(cfg: &RunConfig) -> Result<(DemandProfile, Vec<ArmSpec>), Strin
             EstimatorKind::MultiScale,
         ),
     ];
+    let mut specs = specs;
+    if let Some(tuned) = cfg.baseline_tuned_estimator()? {
+        let mut arm = base(
+            "baseline-tuned",
+            all_cycles,
+            ControllerPlan::Fixed(Box::new(c.mpc_minus.clone())),
+            EstimatorKind::MultiScale,
+        );
+        arm.estimator_config = tuned;
+        specs.push(arm);
+    }
     Ok((demand, specs))
 }
 

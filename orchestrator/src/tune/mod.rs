@@ -322,7 +322,12 @@ pub fn tune(target: Target, start: &EstimatorConfig, traces: &[Trace], budget: u
         target,
         budget,
         evaluations: min.evaluations,
-        seeds: traces.iter().map(|t| t.seed).collect(),
+        seeds: {
+            let mut s: Vec<i32> = traces.iter().map(|t| t.seed).collect();
+            s.sort();
+            s.dedup();
+            s
+        },
         before: score(target, start, traces),
         after: score(target, &config, traces),
         values: ks
@@ -350,7 +355,7 @@ pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
     let _ = writeln!(
         s,
         "# `hess tune --estimator {}`: Nelder-Mead on log10 of {} knobs, {} of {} evaluations,\n\
-         # on the `{}` arm replayed over cycle `{tuning_cycle}`, seeds {:?}.\n\
+         # on the `{}` arm replayed over cycles {tuning_cycle} x seeds {:?}.\n\
          # Objective: sum of RMS relative errors (R_s, R_t, tau, Q, SoC) over their windows,\n\
          # {:.2} % before, {:.2} % after (R_s {:.2} -> {:.2}, R_t {:.2} -> {:.2}, tau {:.2} -> {:.2},\n\
          # Q {:.2} -> {:.2}, SoC {:.2} -> {:.2} %).",
