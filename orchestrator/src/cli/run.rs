@@ -51,7 +51,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cfg.plant.fmu = fmu.clone();
     }
     if args.print_config {
-        print!("{}", toml::to_string(&cfg).map_err(|e| e.to_string())?);
+        print!("{}", cfg.to_toml_with_notes()?);
         return Ok(());
     }
     experiment(cfg, &args.out, args.quiet).map(|_| ())
@@ -81,11 +81,8 @@ pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, St
     let (demand, specs) = arm_specs(&cfg)?;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let config_path = out.join("config.toml");
-    std::fs::write(
-        &config_path,
-        toml::to_string(&cfg).map_err(|e| e.to_string())?,
-    )
-    .map_err(|e| format!("{}: {e}", config_path.display()))?;
+    std::fs::write(&config_path, cfg.to_toml_with_notes()?)
+        .map_err(|e| format!("{}: {e}", config_path.display()))?;
     let started = Instant::now();
     let results = run_arms(&specs, quiet);
     for (spec, r) in specs.iter().zip(&results) {

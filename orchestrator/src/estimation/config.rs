@@ -281,9 +281,32 @@ pub struct ConvergenceTest {
 pub enum Switching {
     /// Switch as soon as the step's convergence test passes.
     Convergence,
-    /// Switch after fixed durations (the paper: one drive cycle each); convergence is still
-    /// tested and reported.
+    /// Switch after fixed durations (s); convergence is still tested and reported.
     Durations { step1_s: f64, step2_s: f64 },
+    /// Switch after a number of drive cycles each (the paper: one). The estimator knows no drive
+    /// cycle: the run configuration resolves this to `Durations` against its scenario before any
+    /// run, and an estimator given it unresolved refuses it.
+    Cycles {
+        step1_cycles: f64,
+        step2_cycles: f64,
+    },
+}
+
+impl Switching {
+    /// `Cycles` turned into `Durations` for a drive cycle of `cycle_s` seconds; the other modes
+    /// unchanged.
+    pub fn resolved(self, cycle_s: f64) -> Self {
+        match self {
+            Switching::Cycles {
+                step1_cycles,
+                step2_cycles,
+            } => Switching::Durations {
+                step1_s: step1_cycles * cycle_s,
+                step2_s: step2_cycles * cycle_s,
+            },
+            other => other,
+        }
+    }
 }
 
 /// Sequencer: switching mode and the convergence test of each step.
@@ -447,9 +470,19 @@ impl EstimatorConfig {
                 positive(name, v)?;
             }
         }
-        if let Switching::Durations { step1_s, step2_s } = s.switching {
-            positive("sequencer.switching.step1_s", step1_s)?;
-            positive("sequencer.switching.step2_s", step2_s)?;
+        match s.switching {
+            Switching::Durations { step1_s, step2_s } => {
+                positive("sequencer.switching.step1_s", step1_s)?;
+                positive("sequencer.switching.step2_s", step2_s)?;
+            }
+            Switching::Cycles {
+                step1_cycles,
+                step2_cycles,
+            } => {
+                positive("sequencer.switching.step1_cycles", step1_cycles)?;
+                positive("sequencer.switching.step2_cycles", step2_cycles)?;
+            }
+            Switching::Convergence => {}
         }
         Ok(())
     }

@@ -109,6 +109,13 @@ pub struct SequentialEstimator {
 impl SequentialEstimator {
     pub fn new(cfg: EstimatorConfig) -> Result<Self, EstimationError> {
         cfg.validate()?;
+        if let Switching::Cycles { step1_cycles, .. } = cfg.sequencer.switching {
+            return Err(EstimationError::Config {
+                name: "sequencer.switching.step1_cycles",
+                value: step1_cycles,
+                rule: "resolved to seconds against the drive cycle first (Switching::resolved)",
+            });
+        }
         Ok(Self {
             stage: Stage::One(RsKf::new(&cfg)?),
             cfg,
@@ -218,6 +225,8 @@ impl Estimator for SequentialEstimator {
             (Switching::Convergence, _) => converged,
             (Switching::Durations { step1_s, .. }, Stage::One(_)) => elapsed >= step1_s - 1e-6,
             (Switching::Durations { step2_s, .. }, Stage::Two { .. }) => elapsed >= step2_s - 1e-6,
+            // Refused by `new`.
+            (Switching::Cycles { .. }, _) => false,
         };
         if switch {
             // The next step's filters are primed on this same sample (steady-state start).

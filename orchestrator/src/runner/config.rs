@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{HessLimits, MpcParams};
-use crate::estimation::EstimatorConfig;
-use crate::scenario::Vehicle;
+use crate::estimation::{EstimatorConfig, Switching};
+use crate::scenario::{DemandProfile, DriveCycle, Vehicle};
 
 pub const PAPER_PRESET: &str = include_str!("../../../presets/paper.toml");
 pub const CONSISTENT_PACK_PRESET: &str = include_str!("../../../presets/consistent-pack.toml");
@@ -25,6 +25,9 @@ pub struct RunConfig {
     pub plant: PlantConfig,
     pub controller: ControllerConfig,
     pub estimator: EstimatorConfig,
+    /// How values the file did not set were resolved (printed as comments by `--print-config`).
+    #[serde(skip)]
+    pub notes: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,7 +76,14 @@ impl Default for RunConfig {
             vehicle: Vehicle::default(),
             plant: PlantConfig::default(),
             controller: ControllerConfig::default(),
-            estimator: EstimatorConfig::default(),
+            estimator: EstimatorConfig {
+                sequencer: crate::estimation::SequencerConfig {
+                    switching: PAPER_SWITCHING,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            notes: Vec::new(),
         }
     }
 }
@@ -111,13 +121,71 @@ impl Default for ControllerConfig {
     }
 }
 
+/// The paper's rule: one drive cycle per timed step of the SIC sequence, whatever the cycle.
+pub const PAPER_SWITCHING: Switching = Switching::Cycles {
+    step1_cycles: 1.0,
+    step2_cycles: 1.0,
+};
+
 impl RunConfig {
-    /// Parse TOML text (`source` names the file in errors) and check every value.
+    /// Parse TOML text (`source` names the file in errors), check every value and resolve the
+    /// step durations given in drive cycles (the default) to seconds of the scenario's cycle.
     pub fn from_toml(source: &str, text: &str) -> Result<Self, String> {
         let mut cfg: RunConfig = toml::from_str(text).map_err(|e| format!("{source}: {e}"))?;
+        // A `[estimator.sequencer]` table without `switching` would otherwise get the
+        // estimator's own default (seconds of the Manhattan cycle), not the paper's rule.
+        let table: toml::Table = text.parse().map_err(|e| format!("{source}: {e}"))?;
+        let switching_set = table
+            .get("estimator")
+            .and_then(|e| e.get("sequencer"))
+            .and_then(|s| s.get("switching"))
+            .is_some();
+        if !switching_set {
+            cfg.estimator.sequencer.switching = PAPER_SWITCHING;
+        }
         cfg.controller.apply_limits();
         cfg.validate().map_err(|e| format!("{source}: {e}"))?;
+        cfg.resolve_step_durations()
+            .map_err(|e| format!("{source}: {e}"))?;
         Ok(cfg)
+    }
+
+    /// The resolved configuration as TOML, with the notes on resolved values as leading comments.
+    pub fn to_toml_with_notes(&self) -> Result<String, String> {
+        let body = toml::to_string(self).map_err(|e| e.to_string())?;
+        let notes: String = self.notes.iter().map(|n| format!("# {n}\n")).collect();
+        Ok(format!("{notes}{body}"))
+    }
+
+    /// The power demand of the scenario, repeated over `scenario.cycles`.
+    pub fn demand(&self) -> Result<DemandProfile, String> {
+        let cycle =
+            DriveCycle::load(&self.scenario.cycle).map_err(|e| format!("scenario.cycle: {e}"))?;
+        Ok(DemandProfile::new(
+            &self.vehicle,
+            &cycle,
+            self.scenario.cycles,
+        ))
+    }
+
+    /// Turn step durations given in drive cycles into seconds of this scenario's cycle (a no-op
+    /// when they are in seconds already), noting how.
+    pub fn resolve_step_durations(&mut self) -> Result<(), String> {
+        let switching = self.estimator.sequencer.switching;
+        if let Switching::Cycles {
+            step1_cycles,
+            step2_cycles,
+        } = switching
+        {
+            let cycle_s = self.demand()?.cycle_duration();
+            self.estimator.sequencer.switching = switching.resolved(cycle_s);
+            self.notes.push(format!(
+                "estimator.sequencer.switching: step1_cycles = {step1_cycles}, step2_cycles = \
+                 {step2_cycles} of the {cycle_s} s cycle `{}` (the paper: one cycle per step)",
+                self.scenario.cycle
+            ));
+        }
+        Ok(())
     }
 
     pub fn from_file(path: &std::path::Path) -> Result<Self, String> {
@@ -194,6 +262,72 @@ mod tests {
         let consistent =
             RunConfig::from_toml("consistent-pack.toml", CONSISTENT_PACK_PRESET).unwrap();
         assert!(consistent.controller.limits.r_s != paper.controller.limits.r_s);
+    }
+
+    fn step_seconds(cfg: &RunConfig) -> (f64, f64) {
+        match cfg.estimator.sequencer.switching {
+            Switching::Durations { step1_s, step2_s } => (step1_s, step2_s),
+            other => panic!("not resolved to seconds: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn step_durations_follow_the_cycle() {
+        let one_cycle = |name: &str| DriveCycle::load(name).unwrap().duration();
+        // The presets and a file that sets nothing: one cycle of the configured cycle per step.
+        let paper = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
+        assert_eq!(
+            step_seconds(&paper),
+            (one_cycle("manhattan"), one_cycle("manhattan"))
+        );
+        let consistent =
+            RunConfig::from_toml("consistent-pack.toml", CONSISTENT_PACK_PRESET).unwrap();
+        assert_eq!(step_seconds(&consistent), step_seconds(&paper));
+        for text in [
+            "[scenario]\ncycle = \"nybus\"\n",
+            "[scenario]\ncycle = \"nybus\"\n[estimator.sequencer.step1]\nwindow_s = 40.0\nmax_rel_change = 0.01\nmax_rel_std = 0.01\n",
+        ] {
+            let cfg = RunConfig::from_toml("x.toml", text).unwrap();
+            assert_eq!(
+                step_seconds(&cfg),
+                (one_cycle("nybus"), one_cycle("nybus")),
+                "{text}"
+            );
+            assert!(
+                cfg.to_toml_with_notes()
+                    .unwrap()
+                    .starts_with("# estimator.sequencer.switching")
+            );
+        }
+        let cfg = RunConfig::from_toml(
+            "x.toml",
+            "[scenario]\ncycle = \"cbdbus\"\n[estimator.sequencer.switching]\nmode = \"cycles\"\nstep1_cycles = 2\nstep2_cycles = 0.5\n",
+        )
+        .unwrap();
+        let c = one_cycle("cbdbus");
+        assert_eq!(step_seconds(&cfg), (2.0 * c, 0.5 * c));
+        // Old files in seconds keep loading, unchanged, and their output reloads to the same.
+        let cfg = RunConfig::from_toml(
+            "x.toml",
+            "[scenario]\ncycle = \"nybus\"\n[estimator.sequencer.switching]\nmode = \"durations\"\nstep1_s = 1089.0\nstep2_s = 700\n",
+        )
+        .unwrap();
+        assert_eq!(step_seconds(&cfg), (1089.0, 700.0));
+        let again = RunConfig::from_toml("out.toml", &cfg.to_toml_with_notes().unwrap()).unwrap();
+        assert_eq!(step_seconds(&again), (1089.0, 700.0));
+        // Bad values name the key.
+        let e = RunConfig::from_toml(
+            "x.toml",
+            "[estimator.sequencer.switching]\nmode = \"cycles\"\nstep1_cycles = 0\nstep2_cycles = 1\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("step1_cycles"), "{e}");
+        let e = RunConfig::from_toml(
+            "x.toml",
+            "[estimator.sequencer.switching]\nmode = \"cycles\"\nstep1_s = 10\nstep2_cycles = 1\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("step1_s") && e.contains("x.toml"), "{e}");
     }
 
     #[test]

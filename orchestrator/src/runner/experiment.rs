@@ -22,7 +22,8 @@ use std::path::Path;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::scenario::{DemandProfile, DriveCycle};
+use crate::estimation::Switching;
+use crate::scenario::DemandProfile;
 
 use super::closed_loop::{ArmResult, ArmSpec, ControllerPlan, EstimatorKind, run_arm};
 use super::config::RunConfig;
@@ -35,8 +36,15 @@ pub const ENERGY_ARMS: [&str; 4] = [
 ];
 
 pub fn arm_specs(cfg: &RunConfig) -> Result<(DemandProfile, Vec<ArmSpec>), String> {
-    let cycle = DriveCycle::load(&cfg.scenario.cycle).map_err(|e| e.to_string())?;
-    let demand = DemandProfile::new(&cfg.vehicle, &cycle, cfg.scenario.cycles);
+    let demand = cfg.demand()?;
+    let mut resolved;
+    let cfg = if matches!(cfg.estimator.sequencer.switching, Switching::Cycles { .. }) {
+        resolved = cfg.clone();
+        resolved.resolve_step_durations()?;
+        &resolved
+    } else {
+        cfg
+    };
     let limit = |d: f64| cfg.scenario.max_duration_s.map_or(d, |m| m.min(d));
     let one_cycle = limit(demand.cycle_duration());
     let all_cycles = limit(demand.duration());

@@ -126,6 +126,7 @@ pub fn arm_spec(cfg: &SweepConfig, demand: &DemandProfile, grid: &Grid, run: &Gr
     // Step 1 must cover the whole run; one second past its end keeps the switch out of reach.
     let step2_s = match estimator_config.sequencer.switching {
         Switching::Durations { step2_s, .. } => step2_s,
+        Switching::Cycles { step2_cycles, .. } => step2_cycles * demand.cycle_duration(),
         Switching::Convergence => grid.duration_s,
     };
     estimator_config.sequencer.switching = Switching::Durations {
