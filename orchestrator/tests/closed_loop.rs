@@ -46,7 +46,9 @@ fn run() -> &'static Run {
             assert!(r.error.is_none(), "{}: {:?}", s.name, r.error);
             write_arm(out.path(), s, r).unwrap();
         }
-        let summary = write_report(out.path(), &cfg, &demand, &specs, &results).unwrap();
+        let check = orchestrator::runner::preflight::for_experiment(&cfg, &demand, &specs).unwrap();
+        assert!(check.refusal.is_none(), "{:?}", check.refusal);
+        let summary = write_report(out.path(), &cfg, &demand, &specs, &results, &check).unwrap();
         println!(
             "{}",
             std::fs::read_to_string(out.path().join("report.md")).unwrap()

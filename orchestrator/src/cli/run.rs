@@ -9,6 +9,7 @@ use clap::Args as ClapArgs;
 use crate::report::reproduce::{Summary, write_report};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{arm_specs, run_arms, write_arm};
+use crate::runner::preflight;
 
 #[derive(ClapArgs, Debug)]
 pub struct RunArgs {
@@ -27,6 +28,10 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the pre-flight check finds that a storage would leave the FMU's range (the
+    /// arm then stops where the FMU refuses the step).
+    #[arg(long)]
+    pub no_preflight: bool,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -43,6 +48,9 @@ pub struct ReproduceArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the pre-flight check refuses the configuration.
+    #[arg(long)]
+    pub no_preflight: bool,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
@@ -54,7 +62,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         print!("{}", cfg.to_toml_with_notes()?);
         return Ok(());
     }
-    experiment(cfg, &args.out, args.quiet).map(|_| ())
+    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+}
+
+fn options(quiet: bool, no_preflight: bool) -> Options {
+    Options {
+        quiet,
+        preflight: !no_preflight,
+    }
 }
 
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
@@ -66,12 +81,21 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
         cfg.scenario.max_duration_s = Some(d);
         cfg.validate()?;
     }
-    experiment(cfg, &args.out, args.quiet).map(|_| ())
+    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+}
+
+/// How [`experiment`] runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// No progress bars, no warnings on stderr.
+    pub quiet: bool,
+    /// Refuse, before any arm runs, a configuration the pre-flight check rejects.
+    pub preflight: bool,
 }
 
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
 /// results written; the error is returned after everything is on disk.
-pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, String> {
+pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, String> {
     if !cfg.plant.fmu.is_file() {
         return Err(format!(
             "plant FMU {} not found: build it with `cargo xtask package-fmu` (or pass --fmu)",
@@ -79,6 +103,16 @@ pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, St
         ));
     }
     let (demand, specs) = arm_specs(&cfg)?;
+    let check = preflight::for_experiment(&cfg, &demand, &specs)?;
+    if !opts.quiet {
+        for w in &check.warnings {
+            eprintln!("warning: pre-flight check: {w}");
+        }
+    }
+    if let (true, Some(refusal)) = (opts.preflight, &check.refusal) {
+        return Err(refusal.clone());
+    }
+    let quiet = opts.quiet;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let config_path = out.join("config.toml");
     std::fs::write(&config_path, cfg.to_toml_with_notes()?)
@@ -88,7 +122,7 @@ pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, St
     for (spec, r) in specs.iter().zip(&results) {
         write_arm(out, spec, r)?;
     }
-    let summary = write_report(out, &cfg, &demand, &specs, &results)?;
+    let summary = write_report(out, &cfg, &demand, &specs, &results, &check)?;
     print_summary(&summary, started.elapsed().as_secs_f64(), out);
     let failures: Vec<String> = summary
         .arms

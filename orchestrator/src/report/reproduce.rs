@@ -7,6 +7,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::runner::config::RunConfig;
+use crate::runner::preflight::Preflight;
 use crate::runner::{ArmResult, ArmSpec, Sample};
 use crate::scenario::DemandProfile;
 
@@ -86,6 +87,40 @@ pub struct Summary {
     pub line_added_0p05hz_a: f64,
     pub mean_i_ex_0p5hz_a: f64,
     pub mean_i_ex_0p05hz_a: f64,
+    /// The pre-flight check's bound and what the longest arms drew.
+    pub preflight: PreflightVsRun,
+}
+
+/// The charge the pre-flight check said the run needs, beside what the `sic` and `baseline`
+/// arms drew (pack: `q_b_pack (SoC_b,start − min SoC_b)`; cell the same with its own values).
+#[derive(Debug, Clone, Serialize)]
+pub struct PreflightVsRun {
+    pub check: Preflight,
+    pub drawn: Vec<Drawn>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Drawn {
+    pub arm: String,
+    pub pack_ah: f64,
+    pub cell_ah: f64,
+    pub soc_cell_min: f64,
+}
+
+fn drawn(arm: &str, r: &ArmResult, check: &Preflight) -> Drawn {
+    let end = &r.final_measurement;
+    let states = r.samples.iter().map(|s| (s.soc_b, s.soc_cell));
+    let (soc_b_min, soc_cell_min) = states
+        .chain([(end.soc_b, end.soc_cell)])
+        .fold((f64::INFINITY, f64::INFINITY), |(b, c), (x, y)| {
+            (b.min(x), c.min(y))
+        });
+    Drawn {
+        arm: arm.into(),
+        pack_ah: check.pack.capacity_ah * (check.pack.soc_start - soc_b_min) / check.pack.eta,
+        cell_ah: check.cell.capacity_ah * (check.cell.soc_start - soc_cell_min) / check.cell.eta,
+        soc_cell_min,
+    }
 }
 
 fn arm<'a>(
@@ -129,7 +164,12 @@ fn identification(samples: &[Sample], w_rs: Window, w_rc: Window, w_soc: Window)
     }
 }
 
-pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> Summary {
+pub fn summarize(
+    cfg: &RunConfig,
+    specs: &[ArmSpec],
+    results: &[ArmResult],
+    check: &Preflight,
+) -> Summary {
     let arms: Vec<ArmSummary> = specs
         .iter()
         .zip(results)
@@ -192,6 +232,10 @@ pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> S
         line_added_0p05hz_a: metrics::line_added(&sic.samples, &baseline.samples, w_rc, 0.05),
         mean_i_ex_0p5hz_a: metrics::mean_i_ex(&sic.samples, w_rs),
         mean_i_ex_0p05hz_a: metrics::mean_i_ex(&sic.samples, w_rc),
+        preflight: PreflightVsRun {
+            check: check.clone(),
+            drawn: vec![drawn("sic", sic, check), drawn("baseline", baseline, check)],
+        },
         arms,
     }
 }
@@ -667,8 +711,9 @@ pub fn write_report(
     demand: &DemandProfile,
     specs: &[ArmSpec],
     results: &[ArmResult],
+    check: &Preflight,
 ) -> Result<Summary, String> {
-    let summary = summarize(cfg, specs, results);
+    let summary = summarize(cfg, specs, results, check);
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let path = out.join("summary.json");
     std::fs::write(

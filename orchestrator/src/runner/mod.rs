@@ -5,6 +5,7 @@ pub mod closed_loop;
 pub mod config;
 pub mod experiment;
 pub mod plant;
+pub mod preflight;
 pub mod tracking;
 
 pub use closed_loop::{ArmResult, ArmSpec, ControllerPlan, EstimatorKind, Sample, run_arm};

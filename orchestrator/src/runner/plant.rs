@@ -219,3 +219,40 @@ impl FmuPlant {
         Ok(())
     }
 }
+
+/// Every Real parameter of the plant FMU in effect for a run, by name: the start values of its
+/// modelDescription, overlaid by `overrides` (`plant.parameters`). A name the FMU does not have
+/// as a Real parameter is refused, naming the key.
+pub fn effective_parameters(
+    fmu: &Path,
+    overrides: &std::collections::BTreeMap<String, f64>,
+) -> Result<std::collections::BTreeMap<String, f64>, String> {
+    use crate::fmi::model_description::Causality;
+    let (model, _) =
+        crate::fmi::fmu::inspect(fmu).map_err(|e| format!("plant FMU {}: {e}", fmu.display()))?;
+    let mut params = std::collections::BTreeMap::new();
+    for v in &model.variables {
+        if v.causality == Causality::Parameter && v.value_type == ValueType::Real {
+            let start = v
+                .start
+                .as_deref()
+                .and_then(|s| s.trim().parse::<f64>().ok());
+            if let Some(x) = start {
+                params.insert(v.name.clone(), x);
+            }
+        }
+    }
+    for (name, value) in overrides {
+        match params.get_mut(name) {
+            Some(slot) => *slot = *value,
+            None => {
+                return Err(format!(
+                    "plant.parameters.{name}: the FMU {} has no Real parameter `{name}` (`hess info {}` lists them)",
+                    fmu.display(),
+                    fmu.display()
+                ));
+            }
+        }
+    }
+    Ok(params)
+}
