@@ -63,6 +63,11 @@ fn run() -> &'static Run {
     })
 }
 
+/// A value of the summary that a complete run must have.
+fn v(x: Option<f64>) -> f64 {
+    x.expect("a complete run has every value")
+}
+
 fn arm<'a>(r: &'a Run, name: &str) -> &'a ArmResult {
     &r.results[r.specs.iter().position(|s| s.name == name).unwrap()]
 }
@@ -72,11 +77,12 @@ fn injection_costs_a_small_positive_amount_of_energy() {
     let s = &run().summary;
     println!(
         "extra losses from injection: 0.5 Hz {:.3} %, 0.05 Hz {:.3} %",
-        s.injection_cost_0p5hz_percent, s.injection_cost_0p05hz_percent
+        v(s.injection_cost_0p5hz_percent),
+        v(s.injection_cost_0p05hz_percent)
     );
     for cost in [
-        s.injection_cost_0p5hz_percent,
-        s.injection_cost_0p05hz_percent,
+        v(s.injection_cost_0p5hz_percent),
+        v(s.injection_cost_0p05hz_percent),
     ] {
         assert!(
             cost > 0.0 && cost < 1.0,
@@ -90,18 +96,18 @@ fn sequential_with_injection_identifies_r_s_and_soc_better_than_the_baseline() {
     let s = &run().summary;
     println!(
         "R_s RMS: SIC {:.3} mΩ vs baseline {:.3} mΩ; SoC RMS (step-3 window): SIC {:.3} % vs baseline {:.3} %",
-        s.sic.rs_rms_mohm,
-        s.baseline.rs_rms_mohm,
-        100.0 * s.sic.soc_rms,
-        100.0 * s.baseline.soc_rms
+        v(s.sic.rs_rms_mohm),
+        v(s.baseline.rs_rms_mohm),
+        100.0 * v(s.sic.soc_rms),
+        100.0 * v(s.baseline.soc_rms)
     );
-    assert!(s.sic.rs_rms_mohm < 0.5 * s.baseline.rs_rms_mohm);
-    assert!(s.sic.soc_rms < s.baseline.soc_rms);
+    assert!(v(s.sic.rs_rms_mohm) < 0.5 * v(s.baseline.rs_rms_mohm));
+    assert!(v(s.sic.soc_rms) < v(s.baseline.soc_rms));
     // R_s within 2 % of the truth at the end of step 1.
     assert!(
-        s.sic.rs_final_error_mohm.abs() < 2.0,
+        v(s.sic.rs_final_error_mohm).abs() < 2.0,
         "{}",
-        s.sic.rs_final_error_mohm
+        v(s.sic.rs_final_error_mohm)
     );
 }
 
@@ -110,25 +116,25 @@ fn the_injected_lines_are_in_the_battery_current() {
     let s = &run().summary;
     println!(
         "0.5 Hz: |I_b| {:.2} A, without injection {:.2} A, line added {:.2} A for mean I_ex {:.2} A",
-        s.injected_amplitude_0p5hz_a,
-        s.reference_amplitude_0p5hz_a,
-        s.line_added_0p5hz_a,
-        s.mean_i_ex_0p5hz_a
+        v(s.injected_amplitude_0p5hz_a),
+        v(s.reference_amplitude_0p5hz_a),
+        v(s.line_added_0p5hz_a),
+        v(s.mean_i_ex_0p5hz_a)
     );
     println!(
         "0.05 Hz: |I_b| {:.2} A, without injection {:.2} A, line added {:.2} A for mean I_ex {:.2} A",
-        s.injected_amplitude_0p05hz_a,
-        s.reference_amplitude_0p05hz_a,
-        s.line_added_0p05hz_a,
-        s.mean_i_ex_0p05hz_a
+        v(s.injected_amplitude_0p05hz_a),
+        v(s.reference_amplitude_0p05hz_a),
+        v(s.line_added_0p05hz_a),
+        v(s.mean_i_ex_0p05hz_a)
     );
     assert!(
-        s.mean_i_ex_0p5hz_a >= 5.0 && s.mean_i_ex_0p05hz_a >= 5.0,
+        v(s.mean_i_ex_0p5hz_a) >= 5.0 && v(s.mean_i_ex_0p05hz_a) >= 5.0,
         "I_ex within [5, 10] A"
     );
-    assert!(s.line_added_0p5hz_a >= 0.9 * s.mean_i_ex_0p5hz_a);
-    assert!(s.line_added_0p05hz_a >= 0.9 * s.mean_i_ex_0p05hz_a);
-    assert!(s.reference_amplitude_0p5hz_a < 0.2 * s.injected_amplitude_0p5hz_a);
+    assert!(v(s.line_added_0p5hz_a) >= 0.9 * v(s.mean_i_ex_0p5hz_a));
+    assert!(v(s.line_added_0p05hz_a) >= 0.9 * v(s.mean_i_ex_0p05hz_a));
+    assert!(v(s.reference_amplitude_0p5hz_a) < 0.2 * v(s.injected_amplitude_0p5hz_a));
 }
 
 #[test]
@@ -301,22 +307,73 @@ fn an_fmu_failing_mid_run_stops_the_arm_and_keeps_what_was_computed() {
         ),
     );
     let out = dir.path().join("out");
-    let (ok, text) = hess(&[
+    let args = [
         "run",
         "--config",
         cfg.to_str().unwrap(),
         "--quiet",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    // The pre-flight check refuses it before any arm runs ...
+    let (ok, text) = hess(&args);
     assert!(
-        !ok && text.contains("stopped early") && text.contains("fmi2DoStep returned"),
+        !ok && text.contains("pre-flight check: the monitored cell would be empty")
+            && text.contains("soc_cell_start = 0.05")
+            && text.contains("no controller can finish it"),
+        "{text}"
+    );
+    assert!(
+        !out.join("sic").exists(),
+        "no arm may run before the refusal"
+    );
+    // ... and `--no-preflight` shows the raw behaviour, with the FMU's reason.
+    let (ok, text) = hess(&[&args[..], &["--no-preflight"]].concat());
+    assert!(
+        !ok && text.contains("stopped early")
+            && text.contains("fmi2DoStep returned")
+            && text.contains("soc_cell"),
         "{text}"
     );
     let samples = std::fs::read_to_string(out.join("sic/samples.csv")).unwrap();
     let rows = samples.lines().count() - 1;
     assert!(rows > 10 && rows < 5445, "partial results: {rows} rows");
-    assert!(out.join("report.md").is_file());
+    // The stopped arm is scored over what it ran: step 1 up to the stop, the later steps "not
+    // reached" with the reason, in the report and as null + reason in summary.json.
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let stop = json["arms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == "sic")
+        .unwrap()["duration_s"]
+        .as_f64()
+        .unwrap();
+    assert!(stop > 10.0 && stop < 1089.0, "{stop}");
+    let note = format!(
+        "not reached (arm `sic` stopped at t = {stop:.0} s: the cell's SoC would leave (0, 1))"
+    );
+    assert!(!report.contains("NaN"), "{report}");
+    assert!(
+        report.contains(&format!("R_s over [0, {stop:.0}) s, R_t and τ over {note}")),
+        "{report}"
+    );
+    assert!(
+        report.contains(&format!("| R_t RMS error | {note} | {note} |")),
+        "{report}"
+    );
+    assert_eq!(json["sic"]["window_rs"]["to_s"].as_f64(), Some(stop));
+    for key in ["rt_rms_mohm", "tau_rms_s", "soc_rms", "window_rc"] {
+        assert!(json["sic"][key].is_null(), "{key}");
+        assert_eq!(
+            json["reasons"][format!("sic.{key}")],
+            note.as_str(),
+            "{key}"
+        );
+    }
+    assert!(json["sic"]["rs_rms_mohm"].as_f64().is_some());
 }
 
 #[test]

@@ -149,43 +149,79 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
     );
     for a in &s.arms {
         println!(
-            "{:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.3} {:>12.0}{}",
+            "{:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.3} {:>12}{}",
             a.name,
             a.energy.internal_kj,
             a.energy.loss_kj,
             a.energy.unmet_kj,
             a.energy.soc_sc_end,
-            a.solver.median_solve_us,
+            a.solver
+                .median_solve_us
+                .map_or("-".into(), |x| format!("{x:.0}")),
             a.error
                 .as_ref()
                 .map(|e| format!("  ERROR: {e}"))
                 .unwrap_or_default()
         );
     }
+    let f = |d: usize| move |x: f64| format!("{x:.d$}");
+    let signed = |d: usize| move |x: f64| format!("{x:+.d$} %");
     println!(
-        "energy increase vs MPC−: MPC+ 0.5 Hz {:+.2} %, MPC+ 0.05 Hz {:+.2} % (paper +0.41 %, +0.37 %)",
-        s.energy_increase_0p5hz_percent, s.energy_increase_0p05hz_percent
+        "energy increase vs MPC−: MPC+ 0.5 Hz {}, MPC+ 0.05 Hz {} (paper +0.41 %, +0.37 %)",
+        s.show(
+            "energy_increase_0p5hz_percent",
+            s.energy_increase_0p5hz_percent,
+            signed(2)
+        ),
+        s.show(
+            "energy_increase_0p05hz_percent",
+            s.energy_increase_0p05hz_percent,
+            signed(2)
+        ),
     );
     println!(
-        "extra losses from the injection alone (same T_s and λ1, % of energy): 0.5 Hz {:+.3} %, 0.05 Hz {:+.3} %",
-        s.injection_cost_0p5hz_percent, s.injection_cost_0p05hz_percent
+        "extra losses from the injection alone (same T_s and λ1, % of energy): 0.5 Hz {}, 0.05 Hz {}",
+        s.show(
+            "injection_cost_0p5hz_percent",
+            s.injection_cost_0p5hz_percent,
+            signed(3)
+        ),
+        s.show(
+            "injection_cost_0p05hz_percent",
+            s.injection_cost_0p05hz_percent,
+            signed(3)
+        ),
     );
     println!(
-        "R_s RMS error: SIC {:.2} mΩ, baseline {:.2} mΩ (paper 6.58 at I_ex = 1 A vs 12.5)",
-        s.sic.rs_rms_mohm, s.baseline.rs_rms_mohm
+        "R_s RMS error (mΩ): SIC {}, baseline {} (paper 6.58 at I_ex = 1 A vs 12.5)",
+        s.show("sic.rs_rms_mohm", s.sic.rs_rms_mohm, f(2)),
+        s.show("baseline.rs_rms_mohm", s.baseline.rs_rms_mohm, f(2)),
     );
     println!(
-        "R_t / τ RMS error: SIC {:.2} mΩ / {:.2} s, baseline {:.2} mΩ / {:.2} s",
-        s.sic.rt_rms_mohm, s.sic.tau_rms_s, s.baseline.rt_rms_mohm, s.baseline.tau_rms_s
+        "R_t (mΩ) / τ (s) RMS error: SIC {} / {}, baseline {} / {}",
+        s.show("sic.rt_rms_mohm", s.sic.rt_rms_mohm, f(2)),
+        s.show("sic.tau_rms_s", s.sic.tau_rms_s, f(2)),
+        s.show("baseline.rt_rms_mohm", s.baseline.rt_rms_mohm, f(2)),
+        s.show("baseline.tau_rms_s", s.baseline.tau_rms_s, f(2)),
+    );
+    let pct = |x: f64| format!("{:.2} %", 100.0 * x.abs());
+    println!(
+        "SoC error (final): SIC {}, baseline {} (paper < 0.5 % vs 0.9 %)",
+        s.show("sic.soc_final_error", s.sic.soc_final_error, pct),
+        s.show("baseline.soc_final_error", s.baseline.soc_final_error, pct),
     );
     println!(
-        "SoC error (final): SIC {:.2} %, baseline {:.2} % (paper < 0.5 % vs 0.9 %)",
-        100.0 * s.sic.soc_final_error.abs(),
-        100.0 * s.baseline.soc_final_error.abs()
-    );
-    println!(
-        "injected line in i_b: {:.2} A at 0.5 Hz, {:.2} A at 0.05 Hz",
-        s.injected_amplitude_0p5hz_a, s.injected_amplitude_0p05hz_a
+        "injected line in i_b (A): {} at 0.5 Hz, {} at 0.05 Hz",
+        s.show(
+            "injected_amplitude_0p5hz_a",
+            s.injected_amplitude_0p5hz_a,
+            f(2)
+        ),
+        s.show(
+            "injected_amplitude_0p05hz_a",
+            s.injected_amplitude_0p05hz_a,
+            f(2)
+        ),
     );
     println!("report: {}", out.join("report.md").display());
 }

@@ -42,8 +42,9 @@ pub struct EnergySummary {
 #[derive(Debug, Clone, Serialize)]
 pub struct SolverSummary {
     pub solves: usize,
-    pub median_solve_us: f64,
-    pub p99_solve_us: f64,
+    /// `None` when the arm made no solve.
+    pub median_solve_us: Option<f64>,
+    pub p99_solve_us: Option<f64>,
     pub mean_iterations: f64,
     pub not_solved: usize,
     pub fallbacks: usize,
@@ -70,12 +71,9 @@ pub fn energy(r: &ArmResult) -> EnergySummary {
     }
 }
 
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((sorted.len() - 1) as f64 * q).round() as usize;
-    sorted[k]
+fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
+    let k = (sorted.len().checked_sub(1)? as f64 * q).round() as usize;
+    Some(sorted[k])
 }
 
 pub fn solver(r: &ArmResult) -> SolverSummary {
@@ -186,8 +184,8 @@ mod tests {
     #[test]
     fn percentiles_of_a_sorted_list() {
         let v: Vec<f64> = (1..=100).map(|k| k as f64).collect();
-        assert_eq!(percentile(&v, 0.5), 51.0);
-        assert_eq!(percentile(&v, 0.99), 99.0);
-        assert!(percentile(&[], 0.5).is_nan());
+        assert_eq!(percentile(&v, 0.5), Some(51.0));
+        assert_eq!(percentile(&v, 0.99), Some(99.0));
+        assert_eq!(percentile(&[], 0.5), None);
     }
 }

@@ -1,6 +1,7 @@
 //! From the arms of an experiment to the paper's tables and figures: `summary.json`, the PNG
 //! figures (Figs. 3–7 and 9–11) and `report.md`, which puts the paper's numbers beside ours.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -39,39 +40,41 @@ pub struct ArmSummary {
     pub solver: SolverSummary,
 }
 
+/// Identification errors of one arm; `None` (JSON `null`) where the arm has no data, with the
+/// reason in [`Summary::reasons`] under `"<arm>.<field>"`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Identification {
-    /// Windows: step 1 (R_s), step 2 (R_t, τ), step 3 (SoC, Q), from the SIC sequence; the
-    /// baseline is scored over the same windows.
-    pub window_rs: Window,
-    pub window_rc: Window,
-    pub window_soc: Window,
-    pub rs_rms_mohm: f64,
+    /// Windows: step 1 (R_s), step 2 (R_t, τ), step 3 (SoC, Q), from the steps the SIC sequence
+    /// went through; the baseline is scored over the same windows.
+    pub window_rs: Option<Window>,
+    pub window_rc: Option<Window>,
+    pub window_soc: Option<Window>,
+    pub rs_rms_mohm: Option<f64>,
     /// Over the second half of the R_s window (after the convergence from the initial guess).
-    pub rs_rms_second_half_mohm: f64,
-    pub rs_final_error_mohm: f64,
-    pub rt_rms_mohm: f64,
-    pub rt_final_error_mohm: f64,
-    pub tau_rms_s: f64,
-    pub tau_final_error_s: f64,
-    pub soc_rms: f64,
-    pub soc_final_error: f64,
-    pub q_final_error_ah: f64,
-    pub voltage_error_rms_mv: f64,
+    pub rs_rms_second_half_mohm: Option<f64>,
+    pub rs_final_error_mohm: Option<f64>,
+    pub rt_rms_mohm: Option<f64>,
+    pub rt_final_error_mohm: Option<f64>,
+    pub tau_rms_s: Option<f64>,
+    pub tau_final_error_s: Option<f64>,
+    pub soc_rms: Option<f64>,
+    pub soc_final_error: Option<f64>,
+    pub q_final_error_ah: Option<f64>,
+    pub voltage_error_rms_mv: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub config_name: String,
     pub arms: Vec<ArmSummary>,
-    pub energy_increase_0p5hz_percent: f64,
-    pub energy_increase_0p05hz_percent: f64,
+    pub energy_increase_0p5hz_percent: Option<f64>,
+    pub energy_increase_0p05hz_percent: Option<f64>,
     /// What the injection alone costs, on equal delivered energy: the extra losses of MPC+ over
     /// MPC− with the same T_s and λ1, in % of that MPC−'s internal energy. (Internal energy
     /// alone would mislead: the injection takes battery headroom at the peaks, so MPC+ delivers
     /// a little less and draws a little less.)
-    pub injection_cost_0p5hz_percent: f64,
-    pub injection_cost_0p05hz_percent: f64,
+    pub injection_cost_0p5hz_percent: Option<f64>,
+    pub injection_cost_0p05hz_percent: Option<f64>,
     pub sic: Identification,
     pub baseline: Identification,
     pub step_times: Option<crate::estimation::sequencer::StepTimes>,
@@ -79,20 +82,23 @@ pub struct Summary {
     /// windows (A), of the same in a reference arm without injection over the same window
     /// (`mpc-minus-0.2s` for 0.5 Hz, `baseline` for 0.05 Hz), the line the injection adds
     /// (modulus of the difference of complex amplitudes), and the mean commanded `I_ex`.
-    pub injected_amplitude_0p5hz_a: f64,
-    pub injected_amplitude_0p05hz_a: f64,
-    pub reference_amplitude_0p5hz_a: f64,
-    pub reference_amplitude_0p05hz_a: f64,
-    pub line_added_0p5hz_a: f64,
-    pub line_added_0p05hz_a: f64,
-    pub mean_i_ex_0p5hz_a: f64,
-    pub mean_i_ex_0p05hz_a: f64,
+    pub injected_amplitude_0p5hz_a: Option<f64>,
+    pub injected_amplitude_0p05hz_a: Option<f64>,
+    pub reference_amplitude_0p5hz_a: Option<f64>,
+    pub reference_amplitude_0p05hz_a: Option<f64>,
+    pub line_added_0p5hz_a: Option<f64>,
+    pub line_added_0p05hz_a: Option<f64>,
+    pub mean_i_ex_0p5hz_a: Option<f64>,
+    pub mean_i_ex_0p05hz_a: Option<f64>,
+    /// Why a value above is `null`, by its path (`"sic.rt_rms_mohm"`).
+    pub reasons: BTreeMap<String, String>,
     /// The pre-flight check's bound and what the longest arms drew.
     pub preflight: PreflightVsRun,
 }
 
 /// The charge the pre-flight check said the run needs, beside what the `sic` and `baseline`
-/// arms drew (pack: `q_b_pack (SoC_b,start − min SoC_b)`; cell the same with its own values).
+/// arms drew (pack: `q_b_pack (SoC_b,start − min SoC_b) / η_pack`; the cell the same with its
+/// own values).
 #[derive(Debug, Clone, Serialize)]
 pub struct PreflightVsRun {
     pub check: Preflight,
@@ -110,11 +116,15 @@ pub struct Drawn {
 fn drawn(arm: &str, r: &ArmResult, check: &Preflight) -> Drawn {
     let end = &r.final_measurement;
     let states = r.samples.iter().map(|s| (s.soc_b, s.soc_cell));
-    let (soc_b_min, soc_cell_min) = states
-        .chain([(end.soc_b, end.soc_cell)])
-        .fold((f64::INFINITY, f64::INFINITY), |(b, c), (x, y)| {
-            (b.min(x), c.min(y))
-        });
+    let (soc_b_min, soc_cell_min) = if r.samples.is_empty() {
+        (check.pack.soc_start, check.cell.soc_start)
+    } else {
+        states
+            .chain([(end.soc_b, end.soc_cell)])
+            .fold((f64::INFINITY, f64::INFINITY), |(b, c), (x, y)| {
+                (b.min(x), c.min(y))
+            })
+    };
     Drawn {
         arm: arm.into(),
         pack_ah: check.pack.capacity_ah * (check.pack.soc_start - soc_b_min) / check.pack.eta,
@@ -135,32 +145,132 @@ fn arm<'a>(
     (&specs[k], &results[k])
 }
 
-fn identification(samples: &[Sample], w_rs: Window, w_rc: Window, w_soc: Window) -> Identification {
+/// End of the simulated time of an arm (s).
+fn end_time(r: &ArmResult) -> f64 {
+    r.samples.last().map_or(0.0, |s| s.t + s.h)
+}
+
+/// "arm `sic` stopped at t = 2533 s: the cell's SoC would leave (0, 1)", if it stopped early.
+pub fn stop_note(r: &ArmResult) -> Option<String> {
+    let e = r.error.as_ref()?;
+    let why = if e.contains("soc_cell") && e.contains("outside (0, 1)") {
+        "the cell's SoC would leave (0, 1)".to_string()
+    } else if e.contains("soc_b") && e.contains("outside (0, 1)") {
+        "the pack's SoC would leave (0, 1)".to_string()
+    } else {
+        e.clone()
+    };
+    Some(format!(
+        "arm `{}` stopped at t = {:.0} s: {why}",
+        r.spec_name,
+        end_time(r)
+    ))
+}
+
+/// Values that may be missing, each with the reason kept under its path.
+struct Scores<'a> {
+    reasons: &'a mut BTreeMap<String, String>,
+}
+
+impl Scores<'_> {
+    /// `value` if finite; else `None`, the reason noted under `key`.
+    fn keep(&mut self, key: &str, value: f64, why: impl FnOnce() -> String) -> Option<f64> {
+        if value.is_finite() {
+            return Some(value);
+        }
+        self.reasons.insert(key.into(), why());
+        None
+    }
+
+    /// `f` of an arm's samples over `window` (`Err`: why the window does not exist).
+    fn over(
+        &mut self,
+        key: &str,
+        r: &ArmResult,
+        window: &Result<Window, String>,
+        f: impl Fn(&[Sample], Window) -> f64,
+    ) -> Option<f64> {
+        match window {
+            Err(why) => self.keep(key, f64::NAN, || why.clone()),
+            Ok(w) => self.keep(key, f(&r.samples, *w), || match stop_note(r) {
+                Some(note) if end_time(r) <= w.from_s + 1e-9 => format!("not reached ({note})"),
+                _ => format!("no estimate over [{:.0}, {:.0}) s", w.from_s, w.to_s),
+            }),
+        }
+    }
+}
+
+/// The windows of the three steps from the steps the SIC arm went through; a step it never
+/// reached has none, with the reason.
+fn step_windows(sic: &ArmResult) -> [Result<Window, String>; 3] {
+    let end = end_time(sic);
+    let times = sic.step_times.unwrap_or_default();
+    let starts = [
+        Some(0.0).filter(|_| end > 0.0),
+        times.step2_start,
+        times.step3_start,
+    ];
+    let why = |step: usize| match stop_note(sic) {
+        Some(note) => format!("not reached ({note})"),
+        None if end == 0.0 => "not reached (arm `sic` did not run)".to_string(),
+        None => format!(
+            "not reached (the SIC sequence ended at t = {end:.0} s, before step {step}; more \
+             `scenario.cycles` or shorter steps reach it)"
+        ),
+    };
+    std::array::from_fn(|k| match starts[k] {
+        Some(from_s) => Ok(Window {
+            from_s,
+            to_s: starts.get(k + 1).copied().flatten().unwrap_or(end),
+        }),
+        None => Err(why(k + 1)),
+    })
+}
+
+fn identification(
+    name: &str,
+    r: &ArmResult,
+    windows: &[Result<Window, String>; 3],
+    scores: &mut Scores,
+) -> Identification {
     let rs = |s: &Sample| (s.r_s_hat, s.r_s_cell);
     let rt = |s: &Sample| (s.r_t_hat, s.r_t_cell);
     let tau = |s: &Sample| (s.tau_hat, s.tau_cell);
     let soc = |s: &Sample| (s.soc_hat, s.soc_cell);
     let q = |s: &Sample| (s.q_hat_ah, s.q_cell_ah);
-    let second_half = Window {
-        from_s: 0.5 * (w_rs.from_s + w_rs.to_s),
-        to_s: w_rs.to_s,
+    let [w_rs, w_rc, w_soc] = windows;
+    let second_half = w_rs.clone().map(|w| Window {
+        from_s: 0.5 * (w.from_s + w.to_s),
+        to_s: w.to_s,
+    });
+    let mut m = |field: &str, w: &Result<Window, String>, f: &dyn Fn(&[Sample], Window) -> f64| {
+        scores.over(&format!("{name}.{field}"), r, w, f)
     };
-    let v_err = metrics::rms_error(samples, w_soc, |s| (s.voltage_error_v, 0.0));
+    let rms = |scale: f64, f: fn(&Sample) -> (f64, f64)| {
+        move |s: &[Sample], w: Window| scale * metrics::rms_error(s, w, f)
+    };
+    let fin = |scale: f64, f: fn(&Sample) -> (f64, f64)| {
+        move |s: &[Sample], w: Window| scale * metrics::final_error(s, w, f)
+    };
     Identification {
-        window_rs: w_rs,
-        window_rc: w_rc,
-        window_soc: w_soc,
-        rs_rms_mohm: 1e3 * metrics::rms_error(samples, w_rs, rs),
-        rs_rms_second_half_mohm: 1e3 * metrics::rms_error(samples, second_half, rs),
-        rs_final_error_mohm: 1e3 * metrics::final_error(samples, w_rs, rs),
-        rt_rms_mohm: 1e3 * metrics::rms_error(samples, w_rc, rt),
-        rt_final_error_mohm: 1e3 * metrics::final_error(samples, w_rc, rt),
-        tau_rms_s: metrics::rms_error(samples, w_rc, tau),
-        tau_final_error_s: metrics::final_error(samples, w_rc, tau),
-        soc_rms: metrics::rms_error(samples, w_soc, soc),
-        soc_final_error: metrics::final_error(samples, w_soc, soc),
-        q_final_error_ah: metrics::final_error(samples, w_soc, q),
-        voltage_error_rms_mv: 1e3 * v_err,
+        window_rs: w_rs.clone().ok(),
+        window_rc: w_rc.clone().ok(),
+        window_soc: w_soc.clone().ok(),
+        rs_rms_mohm: m("rs_rms_mohm", w_rs, &rms(1e3, rs)),
+        rs_rms_second_half_mohm: m("rs_rms_second_half_mohm", &second_half, &rms(1e3, rs)),
+        rs_final_error_mohm: m("rs_final_error_mohm", w_rs, &fin(1e3, rs)),
+        rt_rms_mohm: m("rt_rms_mohm", w_rc, &rms(1e3, rt)),
+        rt_final_error_mohm: m("rt_final_error_mohm", w_rc, &fin(1e3, rt)),
+        tau_rms_s: m("tau_rms_s", w_rc, &rms(1.0, tau)),
+        tau_final_error_s: m("tau_final_error_s", w_rc, &fin(1.0, tau)),
+        soc_rms: m("soc_rms", w_soc, &rms(1.0, soc)),
+        soc_final_error: m("soc_final_error", w_soc, &fin(1.0, soc)),
+        q_final_error_ah: m("q_final_error_ah", w_soc, &fin(1.0, q)),
+        voltage_error_rms_mv: m(
+            "voltage_error_rms_mv",
+            w_soc,
+            &rms(1e3, |s| (s.voltage_error_v, 0.0)),
+        ),
     }
 }
 
@@ -175,63 +285,129 @@ pub fn summarize(
         .zip(results)
         .map(|(s, r)| ArmSummary {
             name: s.name.clone(),
-            duration_s: r.samples.last().map_or(0.0, |x| x.t + x.h),
+            duration_s: end_time(r),
             wall_time_s: r.wall_time_s,
             error: r.error.clone(),
             energy: metrics::energy(r),
             solver: metrics::solver(r),
         })
         .collect();
-    let e = |name: &str| {
-        arms.iter()
-            .find(|a| a.name == name)
-            .map_or(f64::NAN, |a| a.energy.internal_kj)
+    let mut reasons = BTreeMap::new();
+    let mut scores = Scores {
+        reasons: &mut reasons,
     };
-    let loss = |name: &str| {
-        arms.iter()
-            .find(|a| a.name == name)
-            .map_or(f64::NAN, |a| a.energy.loss_kj)
-    };
-    let base = e("mpc-minus");
     let (_, sic) = arm(specs, results, "sic");
     let (_, baseline) = arm(specs, results, "baseline");
     let (_, ref_0p5) = arm(specs, results, "mpc-minus-0.2s");
-    let end = sic.samples.last().map_or(0.0, |s| s.t + s.h);
-    let times = sic.step_times;
-    let t2 = times.and_then(|t| t.step2_start).unwrap_or(end);
-    let t3 = times.and_then(|t| t.step3_start).unwrap_or(end);
-    let (w_rs, w_rc, w_soc) = (
-        Window {
-            from_s: 0.0,
-            to_s: t2,
-        },
-        Window {
-            from_s: t2,
-            to_s: t3,
-        },
-        Window {
-            from_s: t3,
-            to_s: end,
-        },
+    // Energy comparisons need every arm of the pair over its whole cycle.
+    let whole = |name: &str| {
+        let r = arm(specs, results, name).1;
+        match stop_note(r) {
+            Some(note) => Err(format!(
+                "not reached ({note}): the energies compare whole cycles"
+            )),
+            None => Ok(metrics::energy(r)),
+        }
+    };
+    let mut ratio =
+        |key: &str, a: &str, b: &str, f: &dyn Fn(&EnergySummary, &EnergySummary) -> f64| match (
+            whole(a),
+            whole(b),
+        ) {
+            (Ok(x), Ok(y)) => scores.keep(key, f(&x, &y), || "not defined".into()),
+            (Err(why), _) | (_, Err(why)) => scores.keep(key, f64::NAN, || why),
+        };
+    let increase =
+        |x: &EnergySummary, y: &EnergySummary| 100.0 * (x.internal_kj / y.internal_kj - 1.0);
+    let cost =
+        |x: &EnergySummary, y: &EnergySummary| 100.0 * (x.loss_kj - y.loss_kj) / y.internal_kj;
+    let energy_increase_0p5hz_percent = ratio(
+        "energy_increase_0p5hz_percent",
+        "mpc-plus-0.5hz",
+        "mpc-minus",
+        &increase,
     );
+    let energy_increase_0p05hz_percent = ratio(
+        "energy_increase_0p05hz_percent",
+        "mpc-plus-0.05hz",
+        "mpc-minus",
+        &increase,
+    );
+    let injection_cost_0p5hz_percent = ratio(
+        "injection_cost_0p5hz_percent",
+        "mpc-plus-0.5hz",
+        "mpc-minus-0.2s",
+        &cost,
+    );
+    let injection_cost_0p05hz_percent = ratio(
+        "injection_cost_0p05hz_percent",
+        "mpc-plus-0.05hz",
+        "mpc-minus",
+        &cost,
+    );
+    let windows = step_windows(sic);
+    let [w_rs, w_rc, _] = &windows;
+    let mut line =
+        |key: &str,
+         r: &ArmResult,
+         w: &Result<Window, String>,
+         f: &dyn Fn(&[Sample], Window) -> f64| { scores.over(key, r, w, f) };
+    let amplitude =
+        |f_hz: f64| move |s: &[Sample], w: Window| metrics::injected_amplitude(s, w, f_hz);
+    let added = |reference: &ArmResult, f_hz: f64| {
+        let reference = reference.samples.clone();
+        move |s: &[Sample], w: Window| metrics::line_added(s, &reference, w, f_hz)
+    };
+    let mean_i_ex = |s: &[Sample], w: Window| metrics::mean_i_ex(s, w);
+    let injected_amplitude_0p5hz_a = line("injected_amplitude_0p5hz_a", sic, w_rs, &amplitude(0.5));
+    let injected_amplitude_0p05hz_a =
+        line("injected_amplitude_0p05hz_a", sic, w_rc, &amplitude(0.05));
+    let reference_amplitude_0p5hz_a = line(
+        "reference_amplitude_0p5hz_a",
+        ref_0p5,
+        w_rs,
+        &amplitude(0.5),
+    );
+    let reference_amplitude_0p05hz_a = line(
+        "reference_amplitude_0p05hz_a",
+        baseline,
+        w_rc,
+        &amplitude(0.05),
+    );
+    let line_added_0p5hz_a = line("line_added_0p5hz_a", sic, w_rs, &added(ref_0p5, 0.5));
+    let line_added_0p05hz_a = line("line_added_0p05hz_a", sic, w_rc, &added(baseline, 0.05));
+    let mean_i_ex_0p5hz_a = line("mean_i_ex_0p5hz_a", sic, w_rs, &mean_i_ex);
+    let mean_i_ex_0p05hz_a = line("mean_i_ex_0p05hz_a", sic, w_rc, &mean_i_ex);
+    let sic_id = identification("sic", sic, &windows, &mut scores);
+    let baseline_id = identification("baseline", baseline, &windows, &mut scores);
+    for (k, w) in ["window_rs", "window_rc", "window_soc"]
+        .iter()
+        .zip(&windows)
+    {
+        if let Err(why) = w {
+            for arm in ["sic", "baseline"] {
+                scores.reasons.insert(format!("{arm}.{k}"), why.clone());
+            }
+        }
+    }
     Summary {
         config_name: cfg.name.clone(),
-        energy_increase_0p5hz_percent: 100.0 * (e("mpc-plus-0.5hz") / base - 1.0),
-        energy_increase_0p05hz_percent: 100.0 * (e("mpc-plus-0.05hz") / base - 1.0),
-        injection_cost_0p5hz_percent: 100.0 * (loss("mpc-plus-0.5hz") - loss("mpc-minus-0.2s"))
-            / e("mpc-minus-0.2s"),
-        injection_cost_0p05hz_percent: 100.0 * (loss("mpc-plus-0.05hz") - loss("mpc-minus")) / base,
-        sic: identification(&sic.samples, w_rs, w_rc, w_soc),
-        baseline: identification(&baseline.samples, w_rs, w_rc, w_soc),
-        step_times: times,
-        injected_amplitude_0p5hz_a: metrics::injected_amplitude(&sic.samples, w_rs, 0.5),
-        injected_amplitude_0p05hz_a: metrics::injected_amplitude(&sic.samples, w_rc, 0.05),
-        reference_amplitude_0p5hz_a: metrics::injected_amplitude(&ref_0p5.samples, w_rs, 0.5),
-        reference_amplitude_0p05hz_a: metrics::injected_amplitude(&baseline.samples, w_rc, 0.05),
-        line_added_0p5hz_a: metrics::line_added(&sic.samples, &ref_0p5.samples, w_rs, 0.5),
-        line_added_0p05hz_a: metrics::line_added(&sic.samples, &baseline.samples, w_rc, 0.05),
-        mean_i_ex_0p5hz_a: metrics::mean_i_ex(&sic.samples, w_rs),
-        mean_i_ex_0p05hz_a: metrics::mean_i_ex(&sic.samples, w_rc),
+        energy_increase_0p5hz_percent,
+        energy_increase_0p05hz_percent,
+        injection_cost_0p5hz_percent,
+        injection_cost_0p05hz_percent,
+        sic: sic_id,
+        baseline: baseline_id,
+        step_times: sic.step_times,
+        injected_amplitude_0p5hz_a,
+        injected_amplitude_0p05hz_a,
+        reference_amplitude_0p5hz_a,
+        reference_amplitude_0p05hz_a,
+        line_added_0p5hz_a,
+        line_added_0p05hz_a,
+        mean_i_ex_0p5hz_a,
+        mean_i_ex_0p05hz_a,
+        reasons,
         preflight: PreflightVsRun {
             check: check.clone(),
             drawn: vec![drawn("sic", sic, check), drawn("baseline", baseline, check)],
@@ -240,29 +416,44 @@ pub fn summarize(
     }
 }
 
+impl Summary {
+    /// `v` formatted by `f`, or the reason it is missing (kept under `key`).
+    pub fn show(&self, key: &str, v: Option<f64>, f: impl Fn(f64) -> String) -> String {
+        match v {
+            Some(x) => f(x),
+            None => self
+                .reasons
+                .get(key)
+                .cloned()
+                .unwrap_or_else(|| "not available".into()),
+        }
+    }
+}
+
 fn pct(ours: f64, paper: f64) -> String {
     format!("{:+.1} %", 100.0 * (ours / paper - 1.0))
+}
+
+/// `x` with `d` decimals.
+fn fixed(d: usize) -> impl Fn(f64) -> String {
+    move |x| format!("{x:.d$}")
 }
 
 /// The Markdown report.
 pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let mut m = String::new();
     let a = |name: &str| s.arms.iter().find(|x| x.name == name);
-    let e = |name: &str| a(name).map_or(f64::NAN, |x| x.energy.internal_kj);
+    let plant = &s.preflight.check.plant;
+    let noise = plant
+        .get("v_cell_noise_std")
+        .map_or("unknown".to_string(), |v| format!("{v} V"));
     let _ = writeln!(m, "# hess-sic: the paper's results, regenerated\n");
     let _ = writeln!(
         m,
-        "Configuration `{}`: cycle `{}`, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {} V.\n",
-        cfg.name,
-        cfg.scenario.cycle,
-        cfg.scenario.cycles,
-        cfg.plant.seed,
-        cfg.plant
-            .parameters
-            .get("v_cell_noise_std")
-            .copied()
-            .unwrap_or(0.005)
+        "Configuration `{}`: cycle `{}`, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {noise} (the FMU's value as run).\n",
+        cfg.name, cfg.scenario.cycle, cfg.scenario.cycles, cfg.plant.seed,
     );
+    preflight_section(&mut m, s);
     let _ = writeln!(m, "## Headline results\n");
     let _ = writeln!(
         m,
@@ -271,7 +462,7 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let row = |m: &mut String, what: &str, paper: String, ours: String, diff: String| {
         let _ = writeln!(m, "| {what} | {paper} | {ours} | {diff} |");
     };
-    for (what, arm, paper_kj) in [
+    for (what, name, paper_kj) in [
         (
             "HESS energy, MPC− (kJ, one cycle)",
             "mpc-minus",
@@ -288,112 +479,159 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             paper::ENERGY_MPC_PLUS_0P05_KJ,
         ),
     ] {
+        let (ours, diff) = match a(name) {
+            Some(x) if x.error.is_none() => (
+                format!("{:.2}", x.energy.internal_kj),
+                pct(x.energy.internal_kj, paper_kj),
+            ),
+            Some(x) => (
+                format!(
+                    "{:.2} over the {:.0} s it ran",
+                    x.energy.internal_kj, x.duration_s
+                ),
+                String::new(),
+            ),
+            None => ("not run".into(), String::new()),
+        };
+        row(&mut m, what, format!("{paper_kj:.2}"), ours, diff);
+    }
+    let points = |ours: Option<f64>, paper: f64| {
+        ours.map_or(String::new(), |x| format!("{:+.2} points", x - paper))
+    };
+    for (what, key, v, paper) in [
+        (
+            "energy increase MPC+ 0.5 Hz vs MPC−",
+            "energy_increase_0p5hz_percent",
+            s.energy_increase_0p5hz_percent,
+            0.41,
+        ),
+        (
+            "energy increase MPC+ 0.05 Hz vs MPC−",
+            "energy_increase_0p05hz_percent",
+            s.energy_increase_0p05hz_percent,
+            0.37,
+        ),
+    ] {
         row(
             &mut m,
             what,
-            format!("{paper_kj:.2}"),
-            format!("{:.2}", e(arm)),
-            pct(e(arm), paper_kj),
+            format!("{paper:.2} %"),
+            s.show(key, v, |x| format!("{x:.2} %")),
+            points(v, paper),
         );
     }
-    row(
-        &mut m,
-        "energy increase MPC+ 0.5 Hz vs MPC−",
-        "0.41 %".into(),
-        format!("{:.2} %", s.energy_increase_0p5hz_percent),
-        format!("{:+.2} points", s.energy_increase_0p5hz_percent - 0.41),
-    );
-    row(
-        &mut m,
-        "energy increase MPC+ 0.05 Hz vs MPC−",
-        "0.37 %".into(),
-        format!("{:.2} %", s.energy_increase_0p05hz_percent),
-        format!("{:+.2} points", s.energy_increase_0p05hz_percent - 0.37),
-    );
-    row(
-        &mut m,
-        "extra losses from the injection alone, 0.5 Hz (vs MPC− at T_s 0.2 s, λ1 20; % of energy)",
-        "not reported".into(),
-        format!("{:.3} %", s.injection_cost_0p5hz_percent),
-        String::new(),
-    );
-    row(
-        &mut m,
-        "extra losses from the injection alone, 0.05 Hz (vs MPC−; % of energy)",
-        "not reported".into(),
-        format!("{:.3} %", s.injection_cost_0p05hz_percent),
-        String::new(),
-    );
+    for (what, key, v) in [
+        (
+            "extra losses from the injection alone, 0.5 Hz (vs MPC− at T_s 0.2 s, λ1 20; % of energy)",
+            "injection_cost_0p5hz_percent",
+            s.injection_cost_0p5hz_percent,
+        ),
+        (
+            "extra losses from the injection alone, 0.05 Hz (vs MPC−; % of energy)",
+            "injection_cost_0p05hz_percent",
+            s.injection_cost_0p05hz_percent,
+        ),
+    ] {
+        row(
+            &mut m,
+            what,
+            "not reported".into(),
+            s.show(key, v, |x| format!("{x:.3} %")),
+            String::new(),
+        );
+    }
+    let rel = |ours: Option<f64>, paper: f64| ours.map_or(String::new(), |x| pct(x, paper));
     row(
         &mut m,
         "R_s RMS error, MPC− + multi-scale EKF (mΩ)",
         format!("{:.2}", paper::RS_RMS_MPC_MINUS_MOHM),
-        format!("{:.2}", s.baseline.rs_rms_mohm),
-        pct(s.baseline.rs_rms_mohm, paper::RS_RMS_MPC_MINUS_MOHM),
+        s.show("baseline.rs_rms_mohm", s.baseline.rs_rms_mohm, fixed(2)),
+        rel(s.baseline.rs_rms_mohm, paper::RS_RMS_MPC_MINUS_MOHM),
     );
     row(
         &mut m,
         "R_s RMS error, MPC+ + sequential (mΩ)",
         format!("{:.2} (I_ex = 1 A)", paper::RS_RMS_MPC_PLUS_MOHM),
-        format!("{:.2} (I_ex optimised in [5, 10] A)", s.sic.rs_rms_mohm),
-        pct(s.sic.rs_rms_mohm, paper::RS_RMS_MPC_PLUS_MOHM),
+        s.show("sic.rs_rms_mohm", s.sic.rs_rms_mohm, |x| {
+            format!("{x:.2} (I_ex optimised in [5, 10] A)")
+        }),
+        rel(s.sic.rs_rms_mohm, paper::RS_RMS_MPC_PLUS_MOHM),
     );
-    let red = 100.0 * (1.0 - s.sic.rs_rms_mohm / s.baseline.rs_rms_mohm);
+    let reduction = s
+        .sic
+        .rs_rms_mohm
+        .zip(s.baseline.rs_rms_mohm)
+        .map(|(x, y)| 100.0 * (1.0 - x / y));
     row(
         &mut m,
         "R_s RMS error reduction, MPC+ vs MPC−",
         "47.4 %".into(),
-        format!("{red:.1} %"),
-        format!("{:+.1} points", red - 47.4),
+        reduction.map_or("not reached (an R_s error above is missing)".into(), |r| {
+            format!("{r:.1} %")
+        }),
+        points(reduction, 47.4),
     );
+    let soc = |arm: &str, id: &Identification| {
+        let fin = s.show(&format!("{arm}.soc_final_error"), id.soc_final_error, |x| {
+            format!("{:.2} % (final)", 100.0 * x.abs())
+        });
+        let rms = s.show(&format!("{arm}.soc_rms"), id.soc_rms, |x| {
+            format!("{:.2} % RMS", 100.0 * x)
+        });
+        if id.soc_final_error.is_none() && id.soc_rms.is_none() {
+            fin
+        } else {
+            format!("{fin}, {rms}")
+        }
+    };
     row(
         &mut m,
         "SoC error, MPC− + multi-scale EKF",
         "0.9 % (static)".into(),
-        format!(
-            "{:.2} % (final), {:.2} % RMS",
-            100.0 * s.baseline.soc_final_error.abs(),
-            100.0 * s.baseline.soc_rms
-        ),
+        soc("baseline", &s.baseline),
         String::new(),
     );
     row(
         &mut m,
         "SoC error, MPC+ + sequential",
         "< 0.5 %".into(),
-        format!(
-            "{:.2} % (final), {:.2} % RMS",
-            100.0 * s.sic.soc_final_error.abs(),
-            100.0 * s.sic.soc_rms
-        ),
+        soc("sic", &s.sic),
         String::new(),
     );
     let conv = |x: Option<f64>, start: Option<f64>| match (x, start) {
         (Some(c), Some(s0)) => format!("{:.0} s", c - s0),
-        _ => "not converged".into(),
+        (None, Some(_)) => "not converged".into(),
+        _ => "not reached".into(),
     };
     if let Some(t) = s.step_times {
-        row(
-            &mut m,
-            "convergence of R_s (step 1)",
-            format!("≈ {:.0} s", paper::RS_CONVERGENCE_S),
-            conv(t.step1_converged, t.step1_start),
-            String::new(),
-        );
-        row(
-            &mut m,
-            "convergence of R_t, τ (step 2)",
-            format!("≈ {:.0} s", paper::RC_CONVERGENCE_S),
-            conv(t.step2_converged, t.step2_start),
-            String::new(),
-        );
-        row(
-            &mut m,
-            "convergence of Q (step 3)",
-            format!("≈ {:.0} s", paper::Q_CONVERGENCE_S),
-            conv(t.step3_converged, t.step3_start),
-            String::new(),
-        );
+        for (what, paper_s, c, s0) in [
+            (
+                "convergence of R_s (step 1)",
+                paper::RS_CONVERGENCE_S,
+                t.step1_converged,
+                t.step1_start,
+            ),
+            (
+                "convergence of R_t, τ (step 2)",
+                paper::RC_CONVERGENCE_S,
+                t.step2_converged,
+                t.step2_start,
+            ),
+            (
+                "convergence of Q (step 3)",
+                paper::Q_CONVERGENCE_S,
+                t.step3_converged,
+                t.step3_start,
+            ),
+        ] {
+            row(
+                &mut m,
+                what,
+                format!("≈ {paper_s:.0} s"),
+                conv(c, s0),
+                String::new(),
+            );
+        }
     }
     for name in [
         "mpc-minus",
@@ -415,157 +653,46 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             );
         }
     }
-    row(
-        &mut m,
-        "injected line in i_b at 0.5 Hz (A)",
-        "present (Fig. 7b)".into(),
-        format!(
-            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
-            s.injected_amplitude_0p5hz_a,
-            s.reference_amplitude_0p5hz_a,
-            s.line_added_0p5hz_a,
-            s.mean_i_ex_0p5hz_a
+    for (f, fig, injected, reference, added, mean) in [
+        (
+            "0.5",
+            "7b",
+            ("injected_amplitude_0p5hz_a", s.injected_amplitude_0p5hz_a),
+            ("reference_amplitude_0p5hz_a", s.reference_amplitude_0p5hz_a),
+            ("line_added_0p5hz_a", s.line_added_0p5hz_a),
+            ("mean_i_ex_0p5hz_a", s.mean_i_ex_0p5hz_a),
         ),
-        String::new(),
-    );
-    row(
-        &mut m,
-        "injected line in i_b at 0.05 Hz (A)",
-        "present (Fig. 7c)".into(),
-        format!(
-            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
-            s.injected_amplitude_0p05hz_a,
-            s.reference_amplitude_0p05hz_a,
-            s.line_added_0p05hz_a,
-            s.mean_i_ex_0p05hz_a
+        (
+            "0.05",
+            "7c",
+            ("injected_amplitude_0p05hz_a", s.injected_amplitude_0p05hz_a),
+            (
+                "reference_amplitude_0p05hz_a",
+                s.reference_amplitude_0p05hz_a,
+            ),
+            ("line_added_0p05hz_a", s.line_added_0p05hz_a),
+            ("mean_i_ex_0p05hz_a", s.mean_i_ex_0p05hz_a),
         ),
-        String::new(),
-    );
-
-    let _ = writeln!(m, "\n## Energy per arm\n");
-    let _ = writeln!(
-        m,
-        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-    );
-    for x in &s.arms {
-        let en = &x.energy;
-        let _ = writeln!(
-            m,
-            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {:.0} / {:.0} | {:.1} | {} | {} | {:.1} | {} |",
-            x.name,
-            x.duration_s,
-            en.internal_kj,
-            en.battery_internal_kj,
-            en.sc_internal_kj,
-            en.delivered_kj,
-            en.loss_kj,
-            en.unmet_kj,
-            en.soc_sc_start,
-            en.soc_sc_end,
-            x.solver.median_solve_us,
-            x.solver.p99_solve_us,
-            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
-            x.solver.polish_rejected,
-            x.solver.fallbacks,
-            x.wall_time_s,
-            x.error.clone().unwrap_or_default()
+    ] {
+        let ours = match injected.1 {
+            None => s.show(injected.0, None, fixed(2)),
+            Some(x) => format!(
+                "{x:.2} (without injection: {}; line added {} for a mean I_ex of {})",
+                s.show(reference.0, reference.1, fixed(2)),
+                s.show(added.0, added.1, fixed(2)),
+                s.show(mean.0, mean.1, fixed(2)),
+            ),
+        };
+        row(
+            &mut m,
+            &format!("injected line in i_b at {f} Hz (A)"),
+            format!("present (Fig. {fig})"),
+            ours,
+            String::new(),
         );
     }
-    let _ = writeln!(m, "\n## Identification (monitored cell)\n");
-    let _ = writeln!(
-        m,
-        "Windows (from the SIC sequence; the baseline is scored over the same): R_s over [{:.0}, {:.0}) s, R_t and τ over [{:.0}, {:.0}) s, SoC and Q over [{:.0}, {:.0}) s. RMS errors include the convergence from the initial guess.\n",
-        s.sic.window_rs.from_s,
-        s.sic.window_rs.to_s,
-        s.sic.window_rc.from_s,
-        s.sic.window_rc.to_s,
-        s.sic.window_soc.from_s,
-        s.sic.window_soc.to_s
-    );
-    let _ = writeln!(
-        m,
-        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) |\n|---|---|---|"
-    );
-    let pair = |m: &mut String, what: &str, a: f64, b: f64, unit: &str| {
-        let _ = writeln!(m, "| {what} | {a:.3} {unit} | {b:.3} {unit} |");
-    };
-    pair(
-        &mut m,
-        "R_s RMS error",
-        s.sic.rs_rms_mohm,
-        s.baseline.rs_rms_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_s RMS error, second half of the window",
-        s.sic.rs_rms_second_half_mohm,
-        s.baseline.rs_rms_second_half_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_s final error",
-        s.sic.rs_final_error_mohm,
-        s.baseline.rs_final_error_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_t RMS error",
-        s.sic.rt_rms_mohm,
-        s.baseline.rt_rms_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_t final error",
-        s.sic.rt_final_error_mohm,
-        s.baseline.rt_final_error_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "τ RMS error",
-        s.sic.tau_rms_s,
-        s.baseline.tau_rms_s,
-        "s",
-    );
-    pair(
-        &mut m,
-        "τ final error",
-        s.sic.tau_final_error_s,
-        s.baseline.tau_final_error_s,
-        "s",
-    );
-    pair(
-        &mut m,
-        "SoC RMS error",
-        100.0 * s.sic.soc_rms,
-        100.0 * s.baseline.soc_rms,
-        "%",
-    );
-    pair(
-        &mut m,
-        "SoC final error",
-        100.0 * s.sic.soc_final_error,
-        100.0 * s.baseline.soc_final_error,
-        "%",
-    );
-    pair(
-        &mut m,
-        "Q final error",
-        s.sic.q_final_error_ah,
-        s.baseline.q_final_error_ah,
-        "Ah",
-    );
-    pair(
-        &mut m,
-        "terminal-voltage error RMS (step 3 window)",
-        s.sic.voltage_error_rms_mv,
-        s.baseline.voltage_error_rms_mv,
-        "mV",
-    );
+    energy_section(&mut m, s);
+    identification_section(&mut m, s);
     let _ = writeln!(m, "\n## Figures\n");
     for (f, what) in FIGURES {
         let _ = writeln!(m, "- `figures/{f}`: {what}");
@@ -576,6 +703,152 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         toml::to_string(&cfg.estimator).unwrap_or_default()
     );
     m
+}
+
+/// What the pre-flight check predicted beside what the longest arms drew.
+fn preflight_section(m: &mut String, s: &Summary) {
+    let p = &s.preflight;
+    let c = &p.check;
+    let _ = writeln!(m, "## Pre-flight check\n");
+    let _ = writeln!(
+        m,
+        "Charge the pack must give over the {:.0} s of the longest arm (SC held at its reference; only the least ohmic loss counted): {:.2} Ah needed, {:.2} Ah certain (SC emptied to soc_sc_min). The monitored cell carries {:.3} Ah of it and can give {:.3} Ah (predicted lowest SoC {:.3}).\n",
+        c.run_s,
+        c.pack.needed_ah,
+        c.pack.certain_ah,
+        c.cell.needed_ah,
+        c.cell.holds_ah(),
+        c.cell.soc_min_needed
+    );
+    let _ = writeln!(
+        m,
+        "| arm | pack charge drawn (Ah) | needed / drawn | cell charge drawn (Ah) | lowest cell SoC |\n|---|---|---|---|---|"
+    );
+    for d in &p.drawn {
+        let ratio = if d.pack_ah > 0.0 {
+            format!("{:.3}", c.pack.needed_ah / d.pack_ah)
+        } else {
+            "—".into()
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {:.2} | {ratio} | {:.3} | {:.3} |",
+            d.arm, d.pack_ah, d.cell_ah, d.soc_cell_min
+        );
+    }
+    for w in &c.warnings {
+        let _ = writeln!(m, "\nWarning: {w}");
+    }
+    if let Some(r) = &c.refusal {
+        let _ = writeln!(m, "\nRun with `--no-preflight` although: {r}");
+    }
+    let _ = writeln!(m);
+}
+
+fn energy_section(m: &mut String, s: &Summary) {
+    let _ = writeln!(m, "\n## Energy per arm\n");
+    let _ = writeln!(
+        m,
+        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for x in &s.arms {
+        let en = &x.energy;
+        let solve = match (x.solver.median_solve_us, x.solver.p99_solve_us) {
+            (Some(a), Some(b)) => format!("{a:.0} / {b:.0}"),
+            _ => "no solves".into(),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {solve} | {:.1} | {} | {} | {:.1} | {} |",
+            x.name,
+            x.duration_s,
+            en.internal_kj,
+            en.battery_internal_kj,
+            en.sc_internal_kj,
+            en.delivered_kj,
+            en.loss_kj,
+            en.unmet_kj,
+            en.soc_sc_start,
+            en.soc_sc_end,
+            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
+            x.solver.polish_rejected,
+            x.solver.fallbacks,
+            x.wall_time_s,
+            x.error.clone().unwrap_or_default()
+        );
+    }
+}
+
+fn identification_section(m: &mut String, s: &Summary) {
+    let _ = writeln!(m, "\n## Identification (monitored cell)\n");
+    let window = |key: &str, w: Option<Window>| match w {
+        Some(w) => format!("[{:.0}, {:.0}) s", w.from_s, w.to_s),
+        None => s.show(&format!("sic.{key}"), None, fixed(0)),
+    };
+    let _ = writeln!(
+        m,
+        "Windows (from the steps the SIC sequence went through; the baseline is scored over the same): R_s over {}, R_t and τ over {}, SoC and Q over {}. RMS errors include the convergence from the initial guess.\n",
+        window("window_rs", s.sic.window_rs),
+        window("window_rc", s.sic.window_rc),
+        window("window_soc", s.sic.window_soc)
+    );
+    let _ = writeln!(
+        m,
+        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) |\n|---|---|---|"
+    );
+    type Field = fn(&Identification) -> Option<f64>;
+    let rows: [(&str, &str, f64, &str, Field); 11] = [
+        ("R_s RMS error", "rs_rms_mohm", 1.0, "mΩ", |i| {
+            i.rs_rms_mohm
+        }),
+        (
+            "R_s RMS error, second half of the window",
+            "rs_rms_second_half_mohm",
+            1.0,
+            "mΩ",
+            |i| i.rs_rms_second_half_mohm,
+        ),
+        ("R_s final error", "rs_final_error_mohm", 1.0, "mΩ", |i| {
+            i.rs_final_error_mohm
+        }),
+        ("R_t RMS error", "rt_rms_mohm", 1.0, "mΩ", |i| {
+            i.rt_rms_mohm
+        }),
+        ("R_t final error", "rt_final_error_mohm", 1.0, "mΩ", |i| {
+            i.rt_final_error_mohm
+        }),
+        ("τ RMS error", "tau_rms_s", 1.0, "s", |i| i.tau_rms_s),
+        ("τ final error", "tau_final_error_s", 1.0, "s", |i| {
+            i.tau_final_error_s
+        }),
+        ("SoC RMS error", "soc_rms", 100.0, "%", |i| i.soc_rms),
+        ("SoC final error", "soc_final_error", 100.0, "%", |i| {
+            i.soc_final_error
+        }),
+        ("Q final error", "q_final_error_ah", 1.0, "Ah", |i| {
+            i.q_final_error_ah
+        }),
+        (
+            "terminal-voltage error RMS (step 3 window)",
+            "voltage_error_rms_mv",
+            1.0,
+            "mV",
+            |i| i.voltage_error_rms_mv,
+        ),
+    ];
+    for (what, key, scale, unit, field) in rows {
+        let cell = |arm: &str, id: &Identification| {
+            s.show(&format!("{arm}.{key}"), field(id), |x| {
+                format!("{:.3} {unit}", scale * x)
+            })
+        };
+        let _ = writeln!(
+            m,
+            "| {what} | {} | {} |",
+            cell("sic", &s.sic),
+            cell("baseline", &s.baseline)
+        );
+    }
 }
 
 pub const FIGURES: [(&str, &str); 8] = [

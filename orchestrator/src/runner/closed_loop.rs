@@ -224,12 +224,45 @@ enum AnyEstimator {
 }
 
 impl AnyEstimator {
+    fn new(kind: EstimatorKind, cfg: &EstimatorConfig) -> Result<Self, String> {
+        let e = |e: crate::estimation::EstimationError| e.to_string();
+        Ok(match kind {
+            EstimatorKind::None => AnyEstimator::None,
+            EstimatorKind::Sequential => AnyEstimator::Sequential(Box::new(
+                SequentialEstimator::new(cfg.clone()).map_err(e)?,
+            )),
+            EstimatorKind::MultiScale => {
+                AnyEstimator::MultiScale(Box::new(MultiScaleEkf::new(cfg).map_err(e)?))
+            }
+        })
+    }
+
     fn as_dyn(&mut self) -> Option<&mut dyn Estimator> {
         match self {
             AnyEstimator::None => None,
             AnyEstimator::Sequential(e) => Some(e.as_mut()),
             AnyEstimator::MultiScale(e) => Some(e.as_mut()),
         }
+    }
+}
+
+/// Truth of the cell's RC pair and the SC's resistance (parameters, not FMU outputs).
+struct Truth {
+    r_s_cell_0: f64,
+    r_t_cell_0: f64,
+    tau_cell: f64,
+    r_sc: f64,
+}
+
+impl Truth {
+    fn read(plant: &mut FmuPlant) -> Result<Self, String> {
+        let mut get = |name: &str| plant.real(name).map_err(|e| e.to_string());
+        Ok(Self {
+            r_s_cell_0: get("r_s_cell")?,
+            r_t_cell_0: get("r_t_cell")?,
+            tau_cell: get("tau_cell")?,
+            r_sc: get("r_sc")?,
+        })
     }
 }
 
@@ -240,21 +273,37 @@ fn run_loop(
     progress: &mut impl FnMut(f64),
 ) -> Result<(), String> {
     let mut controllers = Controllers::new(&spec.controllers)?;
-    let mut estimator = match spec.estimator {
-        EstimatorKind::None => AnyEstimator::None,
-        EstimatorKind::Sequential => AnyEstimator::Sequential(Box::new(
-            SequentialEstimator::new(spec.estimator_config.clone()).map_err(|e| e.to_string())?,
-        )),
-        EstimatorKind::MultiScale => AnyEstimator::MultiScale(Box::new(
-            MultiScaleEkf::new(&spec.estimator_config).map_err(|e| e.to_string())?,
-        )),
-    };
-    // Truth of the RC pair (not an FMU output; scaled with the resistance drift).
-    let r_s_cell_0 = plant.real("r_s_cell").map_err(|e| e.to_string())?;
-    let r_t_cell_0 = plant.real("r_t_cell").map_err(|e| e.to_string())?;
-    let tau_cell = plant.real("tau_cell").map_err(|e| e.to_string())?;
-    let r_sc_plant = plant.real("r_sc").map_err(|e| e.to_string())?;
+    let mut estimator = AnyEstimator::new(spec.estimator, &spec.estimator_config)?;
+    let truth = Truth::read(plant)?;
+    let outcome = simulate(
+        spec,
+        plant,
+        &mut controllers,
+        &mut estimator,
+        &truth,
+        result,
+        progress,
+    );
+    // Kept when the loop stopped early too: a stopped arm is scored over the steps it reached.
+    if let Some(est) = estimator.as_dyn() {
+        result.estimates = Some(est.estimates());
+    }
+    if let AnyEstimator::Sequential(s) = &estimator {
+        result.step_times = Some(s.step_times());
+    }
+    outcome
+}
 
+/// The loop itself, from t = 0 to the arm's end or the first error.
+fn simulate(
+    spec: &ArmSpec,
+    plant: &mut FmuPlant,
+    controllers: &mut Controllers,
+    estimator: &mut AnyEstimator,
+    truth: &Truth,
+    result: &mut ArmResult,
+    progress: &mut impl FnMut(f64),
+) -> Result<(), String> {
     let mut y = plant.measure().map_err(|e| e.to_string())?;
     result.initial_measurement = y;
     let mut estimates = estimator.as_dyn().map(|e| e.estimates());
@@ -327,60 +376,17 @@ fn run_loop(
         plant.do_step(h).map_err(|e| e.to_string())?;
         y = plant.measure().map_err(|e| e.to_string())?;
         i_b_old = c.i_b_applied;
-
-        let p_delivered_kw = (y.e_delivered - before.e_delivered) / h;
-        let p_sc_kw =
-            (y.e_sc_internal - before.e_sc_internal) / h - r_sc_plant * i_sc * i_sc / 1000.0;
-        let p_b_kw = p_delivered_kw - p_sc_kw;
-        let unmet_kw = if p_demand_kw >= 0.0 {
-            (p_demand_kw - p_delivered_kw).max(0.0)
-        } else {
-            (p_delivered_kw - p_demand_kw).max(0.0)
-        };
-        let growth = before.r_s_cell_actual / r_s_cell_0;
-        let e = estimates;
-        result.samples.push(Sample {
+        let interval = Interval {
             t,
             h,
-            controller: name,
             p_demand_kw,
-            i_b_base: c.i_b_base,
-            i_ex: c.i_ex_amplitude,
-            i_b: c.i_b_applied,
-            i_sc_planned: c.i_sc,
             i_sc,
-            p_b_kw,
-            p_sc_kw,
-            p_delivered_kw,
-            unmet_kw,
-            soc_b: before.soc_b,
-            soc_sc: before.soc_sc,
-            v_sc: before.v_sc,
-            v_b: before.v_b,
-            i_cell: before.i_cell,
-            v_cell: before.v_cell,
-            soc_cell: before.soc_cell,
-            r_s_cell: before.r_s_cell_actual,
-            r_t_cell: r_t_cell_0 * growth,
-            tau_cell,
-            q_cell_ah: before.q_cell_actual,
-            estimator_step: e.map(|e| e.step),
-            r_s_hat: e.map_or(f64::NAN, |e| e.r_s_hat),
-            r_t_hat: e.map_or(f64::NAN, |e| e.r_t_hat),
-            tau_hat: e.map_or(f64::NAN, |e| e.tau_hat),
-            soc_hat: e.map_or(f64::NAN, |e| e.soc_hat),
-            q_hat_ah: e.map_or(f64::NAN, |e| e.q_hat_ah),
-            voltage_error_v: e.map_or(f64::NAN, |e| e.voltage_error_v),
-            solver_status: format!("{:?}", decision.diagnostics.status),
-            solve_path: match decision.diagnostics.path {
-                SolvePath::WarmActiveSet => "warm_active_set".into(),
-                SolvePath::Clarabel => "clarabel".into(),
-            },
-            polish: polish_name(&decision),
-            iterations: decision.diagnostics.iterations,
-            solve_time_us: decision.diagnostics.solve_time_us,
-            fallback: fallback_name(&decision),
-        });
+            before: &before,
+            after: &y,
+        };
+        result
+            .samples
+            .push(sample(&interval, name, &decision, estimates, truth));
         result.final_measurement = y;
         segment_n += 1;
         t = t_next;
@@ -390,11 +396,79 @@ fn run_loop(
         }
     }
     progress(t);
-    if let Some(est) = estimator.as_dyn() {
-        result.estimates = Some(est.estimates());
-    }
-    if let AnyEstimator::Sequential(s) = &estimator {
-        result.step_times = Some(s.step_times());
-    }
     Ok(())
+}
+
+/// One control interval `[t, t + h)`: the plant before and after it.
+struct Interval<'a> {
+    t: f64,
+    h: f64,
+    p_demand_kw: f64,
+    i_sc: f64,
+    before: &'a PlantMeasurement,
+    after: &'a PlantMeasurement,
+}
+
+/// The recorded sample of an interval: mean powers from the FMU's energy meters (exact), the
+/// truth of the cell's parameters (the RC pair scaled with the resistance drift), the estimates.
+fn sample(
+    iv: &Interval,
+    controller: &'static str,
+    decision: &Decision,
+    estimates: Option<Estimates>,
+    truth: &Truth,
+) -> Sample {
+    let (before, y, h, i_sc) = (iv.before, iv.after, iv.h, iv.i_sc);
+    let p_delivered_kw = (y.e_delivered - before.e_delivered) / h;
+    let p_sc_kw = (y.e_sc_internal - before.e_sc_internal) / h - truth.r_sc * i_sc * i_sc / 1000.0;
+    let unmet_kw = if iv.p_demand_kw >= 0.0 {
+        (iv.p_demand_kw - p_delivered_kw).max(0.0)
+    } else {
+        (p_delivered_kw - iv.p_demand_kw).max(0.0)
+    };
+    let growth = before.r_s_cell_actual / truth.r_s_cell_0;
+    let c = decision.command;
+    let e = estimates;
+    Sample {
+        t: iv.t,
+        h,
+        controller,
+        p_demand_kw: iv.p_demand_kw,
+        i_b_base: c.i_b_base,
+        i_ex: c.i_ex_amplitude,
+        i_b: c.i_b_applied,
+        i_sc_planned: c.i_sc,
+        i_sc,
+        p_b_kw: p_delivered_kw - p_sc_kw,
+        p_sc_kw,
+        p_delivered_kw,
+        unmet_kw,
+        soc_b: before.soc_b,
+        soc_sc: before.soc_sc,
+        v_sc: before.v_sc,
+        v_b: before.v_b,
+        i_cell: before.i_cell,
+        v_cell: before.v_cell,
+        soc_cell: before.soc_cell,
+        r_s_cell: before.r_s_cell_actual,
+        r_t_cell: truth.r_t_cell_0 * growth,
+        tau_cell: truth.tau_cell,
+        q_cell_ah: before.q_cell_actual,
+        estimator_step: e.map(|e| e.step),
+        r_s_hat: e.map_or(f64::NAN, |e| e.r_s_hat),
+        r_t_hat: e.map_or(f64::NAN, |e| e.r_t_hat),
+        tau_hat: e.map_or(f64::NAN, |e| e.tau_hat),
+        soc_hat: e.map_or(f64::NAN, |e| e.soc_hat),
+        q_hat_ah: e.map_or(f64::NAN, |e| e.q_hat_ah),
+        voltage_error_v: e.map_or(f64::NAN, |e| e.voltage_error_v),
+        solver_status: format!("{:?}", decision.diagnostics.status),
+        solve_path: match decision.diagnostics.path {
+            SolvePath::WarmActiveSet => "warm_active_set".into(),
+            SolvePath::Clarabel => "clarabel".into(),
+        },
+        polish: polish_name(decision),
+        iterations: decision.diagnostics.iterations,
+        solve_time_us: decision.diagnostics.solve_time_us,
+        fallback: fallback_name(decision),
+    }
 }

@@ -210,9 +210,18 @@ impl FmuPlant {
         };
         let status = self.instance.do_step(t, h).map_err(err)?;
         if status != crate::fmi::Status::Ok {
+            // The FMU says why in its log (e.g. which SoC would leave (0, 1)).
+            let why = self
+                .instance
+                .log_messages()
+                .iter()
+                .rev()
+                .find(|m| m.status != crate::fmi::Status::Ok)
+                .map(|m| format!(": {}", m.message))
+                .unwrap_or_default();
             return Err(PlantError::Step {
                 t,
-                message: format!("fmi2DoStep returned {status}"),
+                message: format!("fmi2DoStep returned {status}{why}"),
             });
         }
         self.time = t + h;

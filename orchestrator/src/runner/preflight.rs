@@ -123,6 +123,8 @@ pub struct Preflight {
     pub warnings: Vec<String>,
     /// Why the run cannot be done, or `None`.
     pub refusal: Option<String>,
+    /// The plant parameters checked (every Real parameter of the FMU as it runs).
+    pub plant: BTreeMap<String, f64>,
 }
 
 /// The plant parameters the check needs, by the FMU's names.
@@ -286,6 +288,7 @@ pub fn check(
         cell,
         warnings: Vec::new(),
         refusal: None,
+        plant: params.clone(),
     };
     out.judge(demand, limits);
     Ok(out)
