@@ -113,13 +113,11 @@ fn print_summary(s: &SweepSummary, wall: Option<(f64, usize)>, out: &std::path::
             sweep::grid::RunKind::MpcPlus => format!("{} A", p.i_ex_a),
         };
         println!(
-            "{:>6.0}% {:>12} {:>12.2} ± {:<5.2} {:>12.2} ± {:<5.2}",
+            "{:>6.0}% {:>12} {:>20} {:>20}",
             100.0 * p.noise_level,
             point,
-            p.r_s_rms_mohm.mean,
-            p.r_s_rms_mohm.ci95,
-            p.loss_kj.mean,
-            p.loss_kj.ci95
+            sweep::output::pm(&p.r_s_rms_mohm, 2),
+            sweep::output::pm(&p.loss_kj, 2),
         );
     }
     for k in &s.knees {

@@ -71,11 +71,12 @@ fn summary_csv(s: &SweepSummary) -> Result<String, String> {
     String::from_utf8(w.into_inner().map_err(|e| e.to_string())?).map_err(|e| e.to_string())
 }
 
-fn pm(m: &MeanCi, digits: usize) -> String {
-    if m.ci95.is_finite() {
-        format!("{:.d$} ± {:.d$}", m.mean, m.ci95, d = digits)
-    } else {
-        format!("{:.d$}", m.mean, d = digits)
+/// `mean ± interval`; one seed gives no interval and says so, no seed gives no number.
+pub fn pm(m: &MeanCi, digits: usize) -> String {
+    match m.n {
+        0 => "no data (every run stopped before it)".into(),
+        _ if m.ci95.is_finite() => format!("{:.d$} ± {:.d$}", m.mean, m.ci95, d = digits),
+        n => format!("{:.d$} (n = {n}, no interval)", m.mean, d = digits),
     }
 }
 
@@ -220,4 +221,16 @@ pub fn write_all(out: &Path, m: &Merged) -> Result<SweepSummary, String> {
     write_file(&out.join("sweep.md"), &md)?;
     update_report(out, &md)?;
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_seed_says_it_has_no_interval() {
+        assert_eq!(pm(&MeanCi::of([1.234]), 2), "1.23 (n = 1, no interval)");
+        assert!(pm(&MeanCi::of([1.0, 2.0, 3.0]), 2).starts_with("2.00 ± "));
+        assert!(!pm(&MeanCi::of([f64::NAN]), 2).contains("NaN"));
+    }
 }
