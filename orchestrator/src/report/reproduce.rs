@@ -450,8 +450,11 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let _ = writeln!(m, "# hess-sic: the paper's results, regenerated\n");
     let _ = writeln!(
         m,
-        "Configuration `{}`: cycle `{}`, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {noise} (the FMU's value as run).\n",
-        cfg.name, cfg.scenario.cycle, cfg.scenario.cycles, cfg.plant.seed,
+        "Configuration `{}`: {}, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {noise} (the FMU's value as run).\n",
+        cfg.name,
+        cfg.scenario_label(),
+        cfg.scenario.cycles,
+        cfg.plant.seed,
     );
     preflight_section(&mut m, s);
     let _ = writeln!(m, "## Headline results\n");
@@ -1007,7 +1010,7 @@ pub fn write_report(
         "Power demand",
         "time (s)",
         &[Panel::new(
-            format!("{} cycle", cfg.scenario.cycle),
+            cfg.scenario_label(),
             "P_d (kW)",
             vec![Series::line("P_d", d)],
         )],

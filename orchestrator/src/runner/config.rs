@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::{HessLimits, MpcParams};
 use crate::estimation::{EstimatorConfig, Switching};
-use crate::scenario::{DemandProfile, DriveCycle, Vehicle};
+use crate::scenario::{DemandProfile, DriveCycle, PowerLog, Vehicle};
 
 pub const PAPER_PRESET: &str = include_str!("../../../presets/paper.toml");
 pub const CONSISTENT_PACK_PRESET: &str = include_str!("../../../presets/consistent-pack.toml");
@@ -33,8 +33,13 @@ pub struct RunConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
-    /// A built-in cycle (`manhattan`, `nybus`, `cbdbus`) or a path to a `time_s,speed_mps` CSV.
+    /// A built-in cycle (`manhattan`, `nybus`, `cbdbus`) or a path to a CSV speed trace
+    /// (`time_s` and `speed_mps`, `speed_kmh` or `speed_mph`, optionally `grade_percent`).
     pub cycle: String,
+    /// A measured power log (`time_s,power_kw` CSV) used as the demand instead of `cycle` (no
+    /// vehicle model); one log is one "cycle".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub demand: Option<String>,
     /// Drive cycles of the identification runs (the SIC sequence and the baseline).
     pub cycles: usize,
     /// Stop every run after this many seconds (for short test runs); `None` runs whole cycles.
@@ -92,6 +97,7 @@ impl Default for ScenarioConfig {
     fn default() -> Self {
         Self {
             cycle: "manhattan".into(),
+            demand: None,
             cycles: 3,
             max_duration_s: None,
         }
@@ -140,6 +146,12 @@ impl RunConfig {
             .and_then(|e| e.get("sequencer"))
             .and_then(|s| s.get("switching"))
             .is_some();
+        let scenario = table.get("scenario");
+        if scenario.is_some_and(|s| s.get("cycle").is_some() && s.get("demand").is_some()) {
+            return Err(format!(
+                "{source}: scenario: set `cycle` (a speed trace) or `demand` (a power log), not both"
+            ));
+        }
         if !switching_set {
             cfg.estimator.sequencer.switching = PAPER_SWITCHING;
         }
@@ -159,13 +171,22 @@ impl RunConfig {
 
     /// The power demand of the scenario, repeated over `scenario.cycles`.
     pub fn demand(&self) -> Result<DemandProfile, String> {
+        let cycles = self.scenario.cycles;
+        if let Some(log) = &self.scenario.demand {
+            let log = PowerLog::load(log).map_err(|e| format!("scenario.demand: {e}"))?;
+            return Ok(DemandProfile::from_log(&log, cycles));
+        }
         let cycle =
             DriveCycle::load(&self.scenario.cycle).map_err(|e| format!("scenario.cycle: {e}"))?;
-        Ok(DemandProfile::new(
-            &self.vehicle,
-            &cycle,
-            self.scenario.cycles,
-        ))
+        Ok(DemandProfile::new(&self.vehicle, &cycle, cycles))
+    }
+
+    /// What the demand comes from, for reports: the cycle or the power log.
+    pub fn scenario_label(&self) -> String {
+        match &self.scenario.demand {
+            Some(log) => format!("power log `{log}`"),
+            None => format!("cycle `{}`", self.scenario.cycle),
+        }
     }
 
     /// Turn step durations given in drive cycles into seconds of this scenario's cycle (a no-op
@@ -181,8 +202,8 @@ impl RunConfig {
             self.estimator.sequencer.switching = switching.resolved(cycle_s);
             self.notes.push(format!(
                 "estimator.sequencer.switching: step1_cycles = {step1_cycles}, step2_cycles = \
-                 {step2_cycles} of the {cycle_s} s cycle `{}` (the paper: one cycle per step)",
-                self.scenario.cycle
+                 {step2_cycles} of the {cycle_s} s {} (the paper: one cycle per step)",
+                self.scenario_label()
             ));
         }
         Ok(())

@@ -1,7 +1,8 @@
 //! Longitudinal vehicle model: speed trace → electric power demand on the HESS.
 //!
-//! Over each sample interval the speed is taken at its mean and the acceleration as the
-//! difference quotient: `F = m a + ½ ρ C_d A v² + m g C_r`, `P_wheel = F v`. Traction draws
+//! Over each sample interval the speed and the grade are taken at their means and the
+//! acceleration as the difference quotient: `F = m a + ½ ρ C_d A v² + m g C_r + m g sin θ` with
+//! `θ = atan(grade / 100)`, `P_wheel = F v`. Traction draws
 //! `P_wheel / η_dt`; braking returns `P_wheel · η_regen · k_regen` (k_regen: the share of braking
 //! done electrically).
 
@@ -93,9 +94,11 @@ impl Vehicle {
         cycle
             .speed_mps
             .windows(2)
-            .map(|w| {
+            .zip(cycle.grade_percent.windows(2))
+            .map(|(w, g)| {
                 let v = 0.5 * (w[0] + w[1]);
                 let a = (w[1] - w[0]) / cycle.dt;
+                let grade = (0.5 * (g[0] + g[1]) / 100.0).atan().sin();
                 let rolling = if v > 0.0 {
                     self.mass_kg * G * self.rolling_coefficient
                 } else {
@@ -103,7 +106,8 @@ impl Vehicle {
                 };
                 let force = self.mass_kg * a
                     + 0.5 * self.air_density * self.drag_coefficient * self.frontal_area_m2 * v * v
-                    + rolling;
+                    + rolling
+                    + self.mass_kg * G * grade;
                 let p_wheel = force * v;
                 let p = if p_wheel >= 0.0 {
                     p_wheel / self.eta_drivetrain
@@ -129,6 +133,15 @@ impl DemandProfile {
         Self {
             dt: cycle.dt,
             p_kw: vehicle.power_demand_kw(cycle),
+            cycles,
+        }
+    }
+
+    /// A measured power log as the demand, repeated over `cycles` (no vehicle model).
+    pub fn from_log(log: &super::cycle::PowerLog, cycles: usize) -> Self {
+        Self {
+            dt: log.dt,
+            p_kw: log.p_kw.clone(),
             cycles,
         }
     }

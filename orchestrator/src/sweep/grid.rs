@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::estimation::config::Switching;
 use crate::runner::{ArmSpec, ControllerPlan, EstimatorKind};
-use crate::scenario::{DemandProfile, DriveCycle};
+use crate::scenario::DemandProfile;
 
 use super::config::{PLANT_NOISE_PARAMETER, SweepConfig};
 
@@ -99,14 +99,12 @@ impl Grid {
 
 /// The demand over the sweep's run length (whole cycles repeated as needed) and the grid.
 pub fn build(cfg: &SweepConfig) -> Result<(DemandProfile, Grid), String> {
-    let s = &cfg.base.scenario;
-    let cycle = DriveCycle::load(&s.cycle).map_err(|e| format!("scenario.cycle: {e}"))?;
-    let one = DemandProfile::new(&cfg.base.vehicle, &cycle, 1);
+    let one = cfg.base.demand()?;
     let grid = Grid::new(cfg, one.cycle_duration());
     let cycles = (grid.duration_s / one.cycle_duration() - 1e-9)
         .ceil()
         .max(1.0) as usize;
-    Ok((DemandProfile::new(&cfg.base.vehicle, &cycle, cycles), grid))
+    Ok((DemandProfile { cycles, ..one }, grid))
 }
 
 /// The closed-loop run of one grid point.
