@@ -9,6 +9,7 @@ use clap::Args as ClapArgs;
 use crate::report::reproduce::{Summary, write_report};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{arm_specs, run_arms, write_arm};
+use crate::runner::plant::effective_parameters;
 use crate::runner::preflight;
 
 #[derive(ClapArgs, Debug)]
@@ -59,6 +60,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cfg.plant.fmu = fmu.clone();
     }
     if args.print_config {
+        list_fmu_parameters(&mut cfg)?;
         print!("{}", cfg.to_toml_with_notes()?);
         return Ok(());
     }
@@ -84,6 +86,32 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
     experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
 }
 
+/// Make `plant.parameters` list every Real parameter as the FMU will run with it: the file's
+/// values and, for the others, the FMU's start values (so the printed and the written
+/// configuration show what ran). Without the FMU only the file's values can be shown; a note
+/// says so.
+fn list_fmu_parameters(cfg: &mut RunConfig) -> Result<(), String> {
+    let fmu = cfg.plant.fmu.clone();
+    if !fmu.is_file() {
+        cfg.notes.push(format!(
+            "plant.parameters: only the file's values; the FMU {} is not there to read its start values from",
+            fmu.display()
+        ));
+        return Ok(());
+    }
+    let all = effective_parameters(&fmu, &cfg.plant.parameters)?;
+    if all.len() > cfg.plant.parameters.len() {
+        cfg.notes.push(format!(
+            "plant.parameters: {} set by the configuration, the other {} are the start values of {}",
+            cfg.plant.parameters.len(),
+            all.len() - cfg.plant.parameters.len(),
+            fmu.display()
+        ));
+    }
+    cfg.plant.parameters = all;
+    Ok(())
+}
+
 /// How [`experiment`] runs.
 #[derive(Debug, Clone, Copy)]
 pub struct Options {
@@ -102,6 +130,8 @@ pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, 
             cfg.plant.fmu.display()
         ));
     }
+    let mut cfg = cfg;
+    list_fmu_parameters(&mut cfg)?;
     let (demand, specs) = arm_specs(&cfg)?;
     let check = preflight::for_experiment(&cfg, &demand, &specs)?;
     if !opts.quiet {
