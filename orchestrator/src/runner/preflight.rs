@@ -16,15 +16,17 @@
 //!
 //! Of the losses only the pack's ohmic loss is counted, by its least value for the charge `q`
 //! drawn by `t`: `R_s,pack q² / t` (Cauchy–Schwarz); the SC's and the RC pair's losses are left
-//! out, and the injection adds no net charge over whole periods, so both bounds stay below the
-//! real draw (measured: the `paper` preset on 3 Manhattan cycles needs ≥ 20.3 Ah, draws
-//! 20.45 Ah). Two values of `L`:
+//! out, and the injection adds no net charge over whole periods. Two values of `L`:
 //!
-//! - **needed**: the SC ends where the MPCs hold it, at `v_ref = 0.9 v_SC,max` (their λ1 term):
-//!   `L = ½ C (v_0² − v_ref²)` (zero from the presets' 90 %). This is what the configured
-//!   controllers will draw; a run is refused when it leaves the FMU's range.
-//! - **certain**: the SC gives all it can down to `soc_sc_min`: `L = ½ C (v_0² − v_min²)`. When
-//!   even this bound leaves the range, no controller can finish the run; the message says so.
+//! - **certain** (a lower bound): the SC gives all it can down to `soc_sc_min`,
+//!   `L = ½ C (v_0² − v_min²)`. When even this leaves the range, no controller can finish the run.
+//! - **needed** (an estimate of what the configured MPCs draw): the SC sits at their reference
+//!   `v_ref = 0.9 v_SC,max` (the λ1 term), `L = ½ C (v_0² − v_ref²)`, zero from the presets' 90 %.
+//!   It errs both ways by a few %: within a cycle the SC swings below its reference (lending up
+//!   to ≈ 0.9 MJ on Manhattan), over several cycles the uncounted losses (≈ 3.5 % of the energy)
+//!   weigh more. Measured (`tests/scenarios.rs`): 1 Manhattan cycle, paper preset, needed
+//!   6.88 Ah vs 6.75 Ah drawn; 3 cycles 20.27 vs 20.45 Ah; certain 2.25 and 15.57 Ah. A run is
+//!   refused when the needed charge leaves the FMU's range; margins under 10 % are warned of.
 
 use std::collections::BTreeMap;
 
@@ -353,7 +355,7 @@ impl Preflight {
                 let certainty = if b.certain_ah >= holds {
                     "no controller can finish it"
                 } else {
-                    "the configured controllers cannot finish it"
+                    "the configured MPCs would not finish it; the estimate errs by a few %"
                 };
                 refusals.push(format!(
                     "{what} would be empty{}: over {run}, {needs}{share}, but starting at {key_start} = {} of {key_cap} = {} Ah it can give {:.3} Ah ({certainty})",
