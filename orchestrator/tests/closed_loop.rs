@@ -247,10 +247,11 @@ fn bad_configs_and_cycles_are_clear_errors() {
     let unknown = write(dir.path(), "unknown.toml", "[plant]\nsed = 3\n");
     let (ok, text) = hess(&["run", "--config", unknown.to_str().unwrap(), "--quiet"]);
     assert!(!ok && text.contains("sed"), "{text}");
+    // (A gap in time is resampled now; a bad value is refused with its line and column.)
     let gap = write(
         dir.path(),
         "gap.csv",
-        "time_s,speed_mps\n0,0\n1,1\n2,2\n4,2\n",
+        "time_s,speed_kmh\n0,0\n1,1\n2,2\n4,fast\n",
     );
     let cfg = write(
         dir.path(),
@@ -270,7 +271,7 @@ fn bad_configs_and_cycles_are_clear_errors() {
         dir.path().join("o").to_str().unwrap(),
     ]);
     assert!(
-        !ok && text.contains("line 5") && text.contains("gap"),
+        !ok && text.contains("line 5, column 2 (`speed_kmh`)") && text.contains("gap.csv"),
         "{text}"
     );
     let back = write(dir.path(), "back.csv", "time_s,speed_mps\n0,0\n1,1\n1,2\n");
