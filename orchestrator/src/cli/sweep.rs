@@ -32,6 +32,9 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the pre-flight check finds that a storage would leave the FMU's range.
+    #[arg(long)]
+    pub no_preflight: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -73,6 +76,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         shard,
         quiet: args.quiet,
     };
+    if !args.no_preflight {
+        preflight(&cfg)?;
+    }
     let started = Instant::now();
     let outcome = sweep::run(&cfg, &opts, &args.out)?;
     let wall = started.elapsed().as_secs_f64();
@@ -87,6 +93,27 @@ pub fn run(args: &Args) -> Result<(), String> {
         ),
     }
     Ok(())
+}
+
+/// The pre-flight check of the base experiment over the sweep's run length (the noise levels
+/// and injection amplitudes do not change the charge the run needs).
+fn preflight(cfg: &SweepConfig) -> Result<(), String> {
+    let plant = &cfg.base.plant;
+    if !plant.fmu.is_file() {
+        return Ok(()); // the run reports the missing FMU
+    }
+    let (demand, grid) = sweep::grid::build(cfg)?;
+    let params = crate::runner::plant::effective_parameters(&plant.fmu, &plant.parameters)?;
+    let check = crate::runner::preflight::check(
+        &demand,
+        grid.duration_s,
+        &params,
+        &cfg.base.controller.limits,
+    )?;
+    for w in &check.warnings {
+        eprintln!("warning: pre-flight check: {w}");
+    }
+    check.refusal.map_or(Ok(()), Err)
 }
 
 fn print_summary(s: &SweepSummary, wall: Option<(f64, usize)>, out: &std::path::Path) {
