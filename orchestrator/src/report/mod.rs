@@ -4,3 +4,4 @@ pub mod metrics;
 pub mod plot;
 pub mod reproduce;
 pub mod spectrum;
+pub mod summary;
