@@ -24,9 +24,10 @@
 //!   `v_ref = 0.9 v_SC,max` (the λ1 term), `L = ½ C (v_0² − v_ref²)`, zero from the presets' 90 %.
 //!   It errs both ways by a few %: within a cycle the SC swings below its reference (lending up
 //!   to ≈ 0.9 MJ on Manhattan), over several cycles the uncounted losses (≈ 3.5 % of the energy)
-//!   weigh more. Measured (`tests/scenarios.rs`): 1 Manhattan cycle, paper preset, needed
-//!   6.88 Ah vs 6.75 Ah drawn; 3 cycles 20.27 vs 20.45 Ah; certain 2.25 and 15.57 Ah. A run is
-//!   refused when the needed charge leaves the FMU's range; margins under 10 % are warned of.
+//!   weigh more. Measured on the built-in cycles with both presets (`tests/scenarios.rs`):
+//!   needed / drawn from 0.99 (3 Manhattan cycles: 20.27 vs 20.45 Ah) to 1.12 (1 NY bus cycle:
+//!   2.23 vs 2.00 Ah); the certain bound 2.25 and 15.57 Ah for 1 and 3 Manhattan cycles. A run
+//!   is refused when the needed charge leaves the FMU's range; margins under 10 % are warned of.
 
 use std::collections::BTreeMap;
 
