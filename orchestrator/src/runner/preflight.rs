@@ -327,12 +327,12 @@ impl Preflight {
             }
         );
         let needs = format!(
-            "following the demand needs {:.2} Ah from the pack ({:.0} kJ of net demand at the worst \
-             time, {:.0} kJ lent by the SC as the MPCs hold it at 0.9 v_SC,max, only the least \
-             ohmic loss counted; even if the SC gave all {:.0} kJ it could down to soc_sc_min, \
+            "following the demand needs {:.2} Ah from the pack ({:.0} kJ at the worst time: the \
+             net demand less the {:.0} kJ the SC lends as the MPCs hold it at 0.9 v_SC,max, plus \
+             the least ohmic loss; even if the SC gave all {:.0} kJ it could down to soc_sc_min, \
              {:.2} Ah)",
             self.pack.needed_ah,
-            self.pack_energy_needed_kj + self.sc_lends_needed_kj,
+            self.pack_energy_needed_kj,
             self.sc_lends_needed_kj,
             self.sc_lends_certain_kj,
             self.pack.certain_ah
