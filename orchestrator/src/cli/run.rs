@@ -9,6 +9,8 @@ use clap::Args as ClapArgs;
 use crate::report::reproduce::{Summary, write_report};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{arm_specs, run_arms, write_arm};
+use crate::runner::plant::effective_parameters;
+use crate::runner::preflight;
 
 #[derive(ClapArgs, Debug)]
 pub struct RunArgs {
@@ -27,6 +29,10 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the pre-flight check finds that a storage would leave the FMU's range (the
+    /// arm then stops where the FMU refuses the step).
+    #[arg(long)]
+    pub no_preflight: bool,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -43,6 +49,9 @@ pub struct ReproduceArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the pre-flight check refuses the configuration.
+    #[arg(long)]
+    pub no_preflight: bool,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
@@ -51,10 +60,18 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cfg.plant.fmu = fmu.clone();
     }
     if args.print_config {
-        print!("{}", toml::to_string(&cfg).map_err(|e| e.to_string())?);
+        list_fmu_parameters(&mut cfg)?;
+        print!("{}", cfg.to_toml_with_notes()?);
         return Ok(());
     }
-    experiment(cfg, &args.out, args.quiet).map(|_| ())
+    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+}
+
+fn options(quiet: bool, no_preflight: bool) -> Options {
+    Options {
+        quiet,
+        preflight: !no_preflight,
+    }
 }
 
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
@@ -66,32 +83,76 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
         cfg.scenario.max_duration_s = Some(d);
         cfg.validate()?;
     }
-    experiment(cfg, &args.out, args.quiet).map(|_| ())
+    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+}
+
+/// Make `plant.parameters` list every Real parameter as the FMU will run with it: the file's
+/// values and, for the others, the FMU's start values (so the printed and the written
+/// configuration show what ran). Without the FMU only the file's values can be shown; a note
+/// says so.
+fn list_fmu_parameters(cfg: &mut RunConfig) -> Result<(), String> {
+    let fmu = cfg.plant.fmu.clone();
+    if !fmu.is_file() {
+        cfg.notes.push(format!(
+            "plant.parameters: only the file's values; the FMU {} is not there to read its start values from",
+            fmu.display()
+        ));
+        return Ok(());
+    }
+    let all = effective_parameters(&fmu, &cfg.plant.parameters)?;
+    if all.len() > cfg.plant.parameters.len() {
+        cfg.notes.push(format!(
+            "plant.parameters: {} set by the configuration, the other {} are the start values of {}",
+            cfg.plant.parameters.len(),
+            all.len() - cfg.plant.parameters.len(),
+            fmu.display()
+        ));
+    }
+    cfg.plant.parameters = all;
+    Ok(())
+}
+
+/// How [`experiment`] runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// No progress bars, no warnings on stderr.
+    pub quiet: bool,
+    /// Refuse, before any arm runs, a configuration the pre-flight check rejects.
+    pub preflight: bool,
 }
 
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
 /// results written; the error is returned after everything is on disk.
-pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, String> {
+pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, String> {
     if !cfg.plant.fmu.is_file() {
         return Err(format!(
             "plant FMU {} not found: build it with `cargo xtask package-fmu` (or pass --fmu)",
             cfg.plant.fmu.display()
         ));
     }
+    let mut cfg = cfg;
+    list_fmu_parameters(&mut cfg)?;
     let (demand, specs) = arm_specs(&cfg)?;
+    let check = preflight::for_experiment(&cfg, &demand, &specs)?;
+    if !opts.quiet {
+        for w in &check.warnings {
+            eprintln!("warning: pre-flight check: {w}");
+        }
+    }
+    if let (true, Some(refusal)) = (opts.preflight, &check.refusal) {
+        return Err(refusal.clone());
+    }
+    let quiet = opts.quiet;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let config_path = out.join("config.toml");
-    std::fs::write(
-        &config_path,
-        toml::to_string(&cfg).map_err(|e| e.to_string())?,
-    )
-    .map_err(|e| format!("{}: {e}", config_path.display()))?;
+    std::fs::write(&config_path, cfg.to_toml_with_notes()?)
+        .map_err(|e| format!("{}: {e}", config_path.display()))?;
     let started = Instant::now();
     let results = run_arms(&specs, quiet);
     for (spec, r) in specs.iter().zip(&results) {
         write_arm(out, spec, r)?;
     }
-    let summary = write_report(out, &cfg, &demand, &specs, &results)?;
+    let summary = write_report(out, &cfg, &demand, &specs, &results, &check)?;
     print_summary(&summary, started.elapsed().as_secs_f64(), out);
     let failures: Vec<String> = summary
         .arms
@@ -118,43 +179,79 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
     );
     for a in &s.arms {
         println!(
-            "{:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.3} {:>12.0}{}",
+            "{:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.3} {:>12}{}",
             a.name,
             a.energy.internal_kj,
             a.energy.loss_kj,
             a.energy.unmet_kj,
             a.energy.soc_sc_end,
-            a.solver.median_solve_us,
+            a.solver
+                .median_solve_us
+                .map_or("-".into(), |x| format!("{x:.0}")),
             a.error
                 .as_ref()
                 .map(|e| format!("  ERROR: {e}"))
                 .unwrap_or_default()
         );
     }
+    let f = |d: usize| move |x: f64| format!("{x:.d$}");
+    let signed = |d: usize| move |x: f64| format!("{x:+.d$} %");
     println!(
-        "energy increase vs MPC−: MPC+ 0.5 Hz {:+.2} %, MPC+ 0.05 Hz {:+.2} % (paper +0.41 %, +0.37 %)",
-        s.energy_increase_0p5hz_percent, s.energy_increase_0p05hz_percent
+        "energy increase vs MPC−: MPC+ 0.5 Hz {}, MPC+ 0.05 Hz {} (paper +0.41 %, +0.37 %)",
+        s.show(
+            "energy_increase_0p5hz_percent",
+            s.energy_increase_0p5hz_percent,
+            signed(2)
+        ),
+        s.show(
+            "energy_increase_0p05hz_percent",
+            s.energy_increase_0p05hz_percent,
+            signed(2)
+        ),
     );
     println!(
-        "extra losses from the injection alone (same T_s and λ1, % of energy): 0.5 Hz {:+.3} %, 0.05 Hz {:+.3} %",
-        s.injection_cost_0p5hz_percent, s.injection_cost_0p05hz_percent
+        "extra losses from the injection alone (same T_s and λ1, % of energy): 0.5 Hz {}, 0.05 Hz {}",
+        s.show(
+            "injection_cost_0p5hz_percent",
+            s.injection_cost_0p5hz_percent,
+            signed(3)
+        ),
+        s.show(
+            "injection_cost_0p05hz_percent",
+            s.injection_cost_0p05hz_percent,
+            signed(3)
+        ),
     );
     println!(
-        "R_s RMS error: SIC {:.2} mΩ, baseline {:.2} mΩ (paper 6.58 at I_ex = 1 A vs 12.5)",
-        s.sic.rs_rms_mohm, s.baseline.rs_rms_mohm
+        "R_s RMS error (mΩ): SIC {}, baseline {} (paper 6.58 at I_ex = 1 A vs 12.5)",
+        s.show("sic.rs_rms_mohm", s.sic.rs_rms_mohm, f(2)),
+        s.show("baseline.rs_rms_mohm", s.baseline.rs_rms_mohm, f(2)),
     );
     println!(
-        "R_t / τ RMS error: SIC {:.2} mΩ / {:.2} s, baseline {:.2} mΩ / {:.2} s",
-        s.sic.rt_rms_mohm, s.sic.tau_rms_s, s.baseline.rt_rms_mohm, s.baseline.tau_rms_s
+        "R_t (mΩ) / τ (s) RMS error: SIC {} / {}, baseline {} / {}",
+        s.show("sic.rt_rms_mohm", s.sic.rt_rms_mohm, f(2)),
+        s.show("sic.tau_rms_s", s.sic.tau_rms_s, f(2)),
+        s.show("baseline.rt_rms_mohm", s.baseline.rt_rms_mohm, f(2)),
+        s.show("baseline.tau_rms_s", s.baseline.tau_rms_s, f(2)),
+    );
+    let pct = |x: f64| format!("{:.2} %", 100.0 * x.abs());
+    println!(
+        "SoC error (final): SIC {}, baseline {} (paper < 0.5 % vs 0.9 %)",
+        s.show("sic.soc_final_error", s.sic.soc_final_error, pct),
+        s.show("baseline.soc_final_error", s.baseline.soc_final_error, pct),
     );
     println!(
-        "SoC error (final): SIC {:.2} %, baseline {:.2} % (paper < 0.5 % vs 0.9 %)",
-        100.0 * s.sic.soc_final_error.abs(),
-        100.0 * s.baseline.soc_final_error.abs()
-    );
-    println!(
-        "injected line in i_b: {:.2} A at 0.5 Hz, {:.2} A at 0.05 Hz",
-        s.injected_amplitude_0p5hz_a, s.injected_amplitude_0p05hz_a
+        "injected line in i_b (A): {} at 0.5 Hz, {} at 0.05 Hz",
+        s.show(
+            "injected_amplitude_0p5hz_a",
+            s.injected_amplitude_0p5hz_a,
+            f(2)
+        ),
+        s.show(
+            "injected_amplitude_0p05hz_a",
+            s.injected_amplitude_0p05hz_a,
+            f(2)
+        ),
     );
     println!("report: {}", out.join("report.md").display());
 }

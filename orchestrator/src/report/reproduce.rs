@@ -1,18 +1,20 @@
-//! From the arms of an experiment to the paper's tables and figures: `summary.json`, the PNG
-//! figures (Figs. 3–7 and 9–11) and `report.md`, which puts the paper's numbers beside ours.
+//! From the arms of an experiment to the paper's tables and figures: `summary.json` (its numbers
+//! computed in `summary.rs`), the PNG figures (Figs. 3–7 and 9–11) and `report.md`, which puts
+//! the paper's numbers beside ours.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use serde::Serialize;
-
 use crate::runner::config::RunConfig;
+use crate::runner::preflight::Preflight;
 use crate::runner::{ArmResult, ArmSpec, Sample};
 use crate::scenario::DemandProfile;
 
-use super::metrics::{self, EnergySummary, SolverSummary, Window};
+use super::metrics::Window;
 use super::plot::{Panel, Series, figure};
 use super::spectrum::amplitude_spectrum;
+use super::summary::arm;
+pub use super::summary::{ArmSummary, Drawn, Identification, PreflightVsRun, Summary, summarize};
 
 /// The paper's headline numbers (Sec. IV).
 pub mod paper {
@@ -28,197 +30,33 @@ pub mod paper {
     pub const Q_CONVERGENCE_S: f64 = 150.0;
 }
 
-#[derive(Debug, Clone, Serialize)]
-pub struct ArmSummary {
-    pub name: String,
-    pub duration_s: f64,
-    pub wall_time_s: f64,
-    pub error: Option<String>,
-    pub energy: EnergySummary,
-    pub solver: SolverSummary,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Identification {
-    /// Windows: step 1 (R_s), step 2 (R_t, τ), step 3 (SoC, Q), from the SIC sequence; the
-    /// baseline is scored over the same windows.
-    pub window_rs: Window,
-    pub window_rc: Window,
-    pub window_soc: Window,
-    pub rs_rms_mohm: f64,
-    /// Over the second half of the R_s window (after the convergence from the initial guess).
-    pub rs_rms_second_half_mohm: f64,
-    pub rs_final_error_mohm: f64,
-    pub rt_rms_mohm: f64,
-    pub rt_final_error_mohm: f64,
-    pub tau_rms_s: f64,
-    pub tau_final_error_s: f64,
-    pub soc_rms: f64,
-    pub soc_final_error: f64,
-    pub q_final_error_ah: f64,
-    pub voltage_error_rms_mv: f64,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    pub config_name: String,
-    pub arms: Vec<ArmSummary>,
-    pub energy_increase_0p5hz_percent: f64,
-    pub energy_increase_0p05hz_percent: f64,
-    /// What the injection alone costs, on equal delivered energy: the extra losses of MPC+ over
-    /// MPC− with the same T_s and λ1, in % of that MPC−'s internal energy. (Internal energy
-    /// alone would mislead: the injection takes battery headroom at the peaks, so MPC+ delivers
-    /// a little less and draws a little less.)
-    pub injection_cost_0p5hz_percent: f64,
-    pub injection_cost_0p05hz_percent: f64,
-    pub sic: Identification,
-    pub baseline: Identification,
-    pub step_times: Option<crate::estimation::sequencer::StepTimes>,
-    /// Amplitude of the battery current at the injection frequencies in the SIC run's step
-    /// windows (A), of the same in a reference arm without injection over the same window
-    /// (`mpc-minus-0.2s` for 0.5 Hz, `baseline` for 0.05 Hz), the line the injection adds
-    /// (modulus of the difference of complex amplitudes), and the mean commanded `I_ex`.
-    pub injected_amplitude_0p5hz_a: f64,
-    pub injected_amplitude_0p05hz_a: f64,
-    pub reference_amplitude_0p5hz_a: f64,
-    pub reference_amplitude_0p05hz_a: f64,
-    pub line_added_0p5hz_a: f64,
-    pub line_added_0p05hz_a: f64,
-    pub mean_i_ex_0p5hz_a: f64,
-    pub mean_i_ex_0p05hz_a: f64,
-}
-
-fn arm<'a>(
-    specs: &'a [ArmSpec],
-    results: &'a [ArmResult],
-    name: &str,
-) -> (&'a ArmSpec, &'a ArmResult) {
-    let k = specs
-        .iter()
-        .position(|s| s.name == name)
-        .expect("arm present");
-    (&specs[k], &results[k])
-}
-
-fn identification(samples: &[Sample], w_rs: Window, w_rc: Window, w_soc: Window) -> Identification {
-    let rs = |s: &Sample| (s.r_s_hat, s.r_s_cell);
-    let rt = |s: &Sample| (s.r_t_hat, s.r_t_cell);
-    let tau = |s: &Sample| (s.tau_hat, s.tau_cell);
-    let soc = |s: &Sample| (s.soc_hat, s.soc_cell);
-    let q = |s: &Sample| (s.q_hat_ah, s.q_cell_ah);
-    let second_half = Window {
-        from_s: 0.5 * (w_rs.from_s + w_rs.to_s),
-        to_s: w_rs.to_s,
-    };
-    let v_err = metrics::rms_error(samples, w_soc, |s| (s.voltage_error_v, 0.0));
-    Identification {
-        window_rs: w_rs,
-        window_rc: w_rc,
-        window_soc: w_soc,
-        rs_rms_mohm: 1e3 * metrics::rms_error(samples, w_rs, rs),
-        rs_rms_second_half_mohm: 1e3 * metrics::rms_error(samples, second_half, rs),
-        rs_final_error_mohm: 1e3 * metrics::final_error(samples, w_rs, rs),
-        rt_rms_mohm: 1e3 * metrics::rms_error(samples, w_rc, rt),
-        rt_final_error_mohm: 1e3 * metrics::final_error(samples, w_rc, rt),
-        tau_rms_s: metrics::rms_error(samples, w_rc, tau),
-        tau_final_error_s: metrics::final_error(samples, w_rc, tau),
-        soc_rms: metrics::rms_error(samples, w_soc, soc),
-        soc_final_error: metrics::final_error(samples, w_soc, soc),
-        q_final_error_ah: metrics::final_error(samples, w_soc, q),
-        voltage_error_rms_mv: 1e3 * v_err,
-    }
-}
-
-pub fn summarize(cfg: &RunConfig, specs: &[ArmSpec], results: &[ArmResult]) -> Summary {
-    let arms: Vec<ArmSummary> = specs
-        .iter()
-        .zip(results)
-        .map(|(s, r)| ArmSummary {
-            name: s.name.clone(),
-            duration_s: r.samples.last().map_or(0.0, |x| x.t + x.h),
-            wall_time_s: r.wall_time_s,
-            error: r.error.clone(),
-            energy: metrics::energy(r),
-            solver: metrics::solver(r),
-        })
-        .collect();
-    let e = |name: &str| {
-        arms.iter()
-            .find(|a| a.name == name)
-            .map_or(f64::NAN, |a| a.energy.internal_kj)
-    };
-    let loss = |name: &str| {
-        arms.iter()
-            .find(|a| a.name == name)
-            .map_or(f64::NAN, |a| a.energy.loss_kj)
-    };
-    let base = e("mpc-minus");
-    let (_, sic) = arm(specs, results, "sic");
-    let (_, baseline) = arm(specs, results, "baseline");
-    let (_, ref_0p5) = arm(specs, results, "mpc-minus-0.2s");
-    let end = sic.samples.last().map_or(0.0, |s| s.t + s.h);
-    let times = sic.step_times;
-    let t2 = times.and_then(|t| t.step2_start).unwrap_or(end);
-    let t3 = times.and_then(|t| t.step3_start).unwrap_or(end);
-    let (w_rs, w_rc, w_soc) = (
-        Window {
-            from_s: 0.0,
-            to_s: t2,
-        },
-        Window {
-            from_s: t2,
-            to_s: t3,
-        },
-        Window {
-            from_s: t3,
-            to_s: end,
-        },
-    );
-    Summary {
-        config_name: cfg.name.clone(),
-        energy_increase_0p5hz_percent: 100.0 * (e("mpc-plus-0.5hz") / base - 1.0),
-        energy_increase_0p05hz_percent: 100.0 * (e("mpc-plus-0.05hz") / base - 1.0),
-        injection_cost_0p5hz_percent: 100.0 * (loss("mpc-plus-0.5hz") - loss("mpc-minus-0.2s"))
-            / e("mpc-minus-0.2s"),
-        injection_cost_0p05hz_percent: 100.0 * (loss("mpc-plus-0.05hz") - loss("mpc-minus")) / base,
-        sic: identification(&sic.samples, w_rs, w_rc, w_soc),
-        baseline: identification(&baseline.samples, w_rs, w_rc, w_soc),
-        step_times: times,
-        injected_amplitude_0p5hz_a: metrics::injected_amplitude(&sic.samples, w_rs, 0.5),
-        injected_amplitude_0p05hz_a: metrics::injected_amplitude(&sic.samples, w_rc, 0.05),
-        reference_amplitude_0p5hz_a: metrics::injected_amplitude(&ref_0p5.samples, w_rs, 0.5),
-        reference_amplitude_0p05hz_a: metrics::injected_amplitude(&baseline.samples, w_rc, 0.05),
-        line_added_0p5hz_a: metrics::line_added(&sic.samples, &ref_0p5.samples, w_rs, 0.5),
-        line_added_0p05hz_a: metrics::line_added(&sic.samples, &baseline.samples, w_rc, 0.05),
-        mean_i_ex_0p5hz_a: metrics::mean_i_ex(&sic.samples, w_rs),
-        mean_i_ex_0p05hz_a: metrics::mean_i_ex(&sic.samples, w_rc),
-        arms,
-    }
-}
-
 fn pct(ours: f64, paper: f64) -> String {
     format!("{:+.1} %", 100.0 * (ours / paper - 1.0))
+}
+
+/// `x` with `d` decimals.
+fn fixed(d: usize) -> impl Fn(f64) -> String {
+    move |x| format!("{x:.d$}")
 }
 
 /// The Markdown report.
 pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let mut m = String::new();
     let a = |name: &str| s.arms.iter().find(|x| x.name == name);
-    let e = |name: &str| a(name).map_or(f64::NAN, |x| x.energy.internal_kj);
+    let plant = &s.preflight.check.plant;
+    let noise = plant
+        .get("v_cell_noise_std")
+        .map_or("unknown".to_string(), |v| format!("{v} V"));
     let _ = writeln!(m, "# hess-sic: the paper's results, regenerated\n");
     let _ = writeln!(
         m,
-        "Configuration `{}`: cycle `{}`, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {} V.\n",
+        "Configuration `{}`: {}, {} cycle(s) for the identification runs, seed {}, cell-voltage noise {noise} (the FMU's value as run).\n",
         cfg.name,
-        cfg.scenario.cycle,
+        cfg.scenario_label(),
         cfg.scenario.cycles,
         cfg.plant.seed,
-        cfg.plant
-            .parameters
-            .get("v_cell_noise_std")
-            .copied()
-            .unwrap_or(0.005)
     );
+    preflight_section(&mut m, s);
     let _ = writeln!(m, "## Headline results\n");
     let _ = writeln!(
         m,
@@ -227,7 +65,7 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     let row = |m: &mut String, what: &str, paper: String, ours: String, diff: String| {
         let _ = writeln!(m, "| {what} | {paper} | {ours} | {diff} |");
     };
-    for (what, arm, paper_kj) in [
+    for (what, name, paper_kj) in [
         (
             "HESS energy, MPC− (kJ, one cycle)",
             "mpc-minus",
@@ -244,112 +82,159 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             paper::ENERGY_MPC_PLUS_0P05_KJ,
         ),
     ] {
+        let (ours, diff) = match a(name) {
+            Some(x) if x.error.is_none() => (
+                format!("{:.2}", x.energy.internal_kj),
+                pct(x.energy.internal_kj, paper_kj),
+            ),
+            Some(x) => (
+                format!(
+                    "{:.2} over the {:.0} s it ran",
+                    x.energy.internal_kj, x.duration_s
+                ),
+                String::new(),
+            ),
+            None => ("not run".into(), String::new()),
+        };
+        row(&mut m, what, format!("{paper_kj:.2}"), ours, diff);
+    }
+    let points = |ours: Option<f64>, paper: f64| {
+        ours.map_or(String::new(), |x| format!("{:+.2} points", x - paper))
+    };
+    for (what, key, v, paper) in [
+        (
+            "energy increase MPC+ 0.5 Hz vs MPC−",
+            "energy_increase_0p5hz_percent",
+            s.energy_increase_0p5hz_percent,
+            0.41,
+        ),
+        (
+            "energy increase MPC+ 0.05 Hz vs MPC−",
+            "energy_increase_0p05hz_percent",
+            s.energy_increase_0p05hz_percent,
+            0.37,
+        ),
+    ] {
         row(
             &mut m,
             what,
-            format!("{paper_kj:.2}"),
-            format!("{:.2}", e(arm)),
-            pct(e(arm), paper_kj),
+            format!("{paper:.2} %"),
+            s.show(key, v, |x| format!("{x:.2} %")),
+            points(v, paper),
         );
     }
-    row(
-        &mut m,
-        "energy increase MPC+ 0.5 Hz vs MPC−",
-        "0.41 %".into(),
-        format!("{:.2} %", s.energy_increase_0p5hz_percent),
-        format!("{:+.2} points", s.energy_increase_0p5hz_percent - 0.41),
-    );
-    row(
-        &mut m,
-        "energy increase MPC+ 0.05 Hz vs MPC−",
-        "0.37 %".into(),
-        format!("{:.2} %", s.energy_increase_0p05hz_percent),
-        format!("{:+.2} points", s.energy_increase_0p05hz_percent - 0.37),
-    );
-    row(
-        &mut m,
-        "extra losses from the injection alone, 0.5 Hz (vs MPC− at T_s 0.2 s, λ1 20; % of energy)",
-        "not reported".into(),
-        format!("{:.3} %", s.injection_cost_0p5hz_percent),
-        String::new(),
-    );
-    row(
-        &mut m,
-        "extra losses from the injection alone, 0.05 Hz (vs MPC−; % of energy)",
-        "not reported".into(),
-        format!("{:.3} %", s.injection_cost_0p05hz_percent),
-        String::new(),
-    );
+    for (what, key, v) in [
+        (
+            "extra losses from the injection alone, 0.5 Hz (vs MPC− at T_s 0.2 s, λ1 20; % of energy)",
+            "injection_cost_0p5hz_percent",
+            s.injection_cost_0p5hz_percent,
+        ),
+        (
+            "extra losses from the injection alone, 0.05 Hz (vs MPC−; % of energy)",
+            "injection_cost_0p05hz_percent",
+            s.injection_cost_0p05hz_percent,
+        ),
+    ] {
+        row(
+            &mut m,
+            what,
+            "not reported".into(),
+            s.show(key, v, |x| format!("{x:.3} %")),
+            String::new(),
+        );
+    }
+    let rel = |ours: Option<f64>, paper: f64| ours.map_or(String::new(), |x| pct(x, paper));
     row(
         &mut m,
         "R_s RMS error, MPC− + multi-scale EKF (mΩ)",
         format!("{:.2}", paper::RS_RMS_MPC_MINUS_MOHM),
-        format!("{:.2}", s.baseline.rs_rms_mohm),
-        pct(s.baseline.rs_rms_mohm, paper::RS_RMS_MPC_MINUS_MOHM),
+        s.show("baseline.rs_rms_mohm", s.baseline.rs_rms_mohm, fixed(2)),
+        rel(s.baseline.rs_rms_mohm, paper::RS_RMS_MPC_MINUS_MOHM),
     );
     row(
         &mut m,
         "R_s RMS error, MPC+ + sequential (mΩ)",
         format!("{:.2} (I_ex = 1 A)", paper::RS_RMS_MPC_PLUS_MOHM),
-        format!("{:.2} (I_ex optimised in [5, 10] A)", s.sic.rs_rms_mohm),
-        pct(s.sic.rs_rms_mohm, paper::RS_RMS_MPC_PLUS_MOHM),
+        s.show("sic.rs_rms_mohm", s.sic.rs_rms_mohm, |x| {
+            format!("{x:.2} (I_ex optimised in [5, 10] A)")
+        }),
+        rel(s.sic.rs_rms_mohm, paper::RS_RMS_MPC_PLUS_MOHM),
     );
-    let red = 100.0 * (1.0 - s.sic.rs_rms_mohm / s.baseline.rs_rms_mohm);
+    let reduction = s
+        .sic
+        .rs_rms_mohm
+        .zip(s.baseline.rs_rms_mohm)
+        .map(|(x, y)| 100.0 * (1.0 - x / y));
     row(
         &mut m,
         "R_s RMS error reduction, MPC+ vs MPC−",
         "47.4 %".into(),
-        format!("{red:.1} %"),
-        format!("{:+.1} points", red - 47.4),
+        reduction.map_or("not reached (an R_s error above is missing)".into(), |r| {
+            format!("{r:.1} %")
+        }),
+        points(reduction, 47.4),
     );
+    let soc = |arm: &str, id: &Identification| {
+        let fin = s.show(&format!("{arm}.soc_final_error"), id.soc_final_error, |x| {
+            format!("{:.2} % (final)", 100.0 * x.abs())
+        });
+        let rms = s.show(&format!("{arm}.soc_rms"), id.soc_rms, |x| {
+            format!("{:.2} % RMS", 100.0 * x)
+        });
+        if id.soc_final_error.is_none() && id.soc_rms.is_none() {
+            fin
+        } else {
+            format!("{fin}, {rms}")
+        }
+    };
     row(
         &mut m,
         "SoC error, MPC− + multi-scale EKF",
         "0.9 % (static)".into(),
-        format!(
-            "{:.2} % (final), {:.2} % RMS",
-            100.0 * s.baseline.soc_final_error.abs(),
-            100.0 * s.baseline.soc_rms
-        ),
+        soc("baseline", &s.baseline),
         String::new(),
     );
     row(
         &mut m,
         "SoC error, MPC+ + sequential",
         "< 0.5 %".into(),
-        format!(
-            "{:.2} % (final), {:.2} % RMS",
-            100.0 * s.sic.soc_final_error.abs(),
-            100.0 * s.sic.soc_rms
-        ),
+        soc("sic", &s.sic),
         String::new(),
     );
     let conv = |x: Option<f64>, start: Option<f64>| match (x, start) {
         (Some(c), Some(s0)) => format!("{:.0} s", c - s0),
-        _ => "not converged".into(),
+        (None, Some(_)) => "not converged".into(),
+        _ => "not reached".into(),
     };
     if let Some(t) = s.step_times {
-        row(
-            &mut m,
-            "convergence of R_s (step 1)",
-            format!("≈ {:.0} s", paper::RS_CONVERGENCE_S),
-            conv(t.step1_converged, t.step1_start),
-            String::new(),
-        );
-        row(
-            &mut m,
-            "convergence of R_t, τ (step 2)",
-            format!("≈ {:.0} s", paper::RC_CONVERGENCE_S),
-            conv(t.step2_converged, t.step2_start),
-            String::new(),
-        );
-        row(
-            &mut m,
-            "convergence of Q (step 3)",
-            format!("≈ {:.0} s", paper::Q_CONVERGENCE_S),
-            conv(t.step3_converged, t.step3_start),
-            String::new(),
-        );
+        for (what, paper_s, c, s0) in [
+            (
+                "convergence of R_s (step 1)",
+                paper::RS_CONVERGENCE_S,
+                t.step1_converged,
+                t.step1_start,
+            ),
+            (
+                "convergence of R_t, τ (step 2)",
+                paper::RC_CONVERGENCE_S,
+                t.step2_converged,
+                t.step2_start,
+            ),
+            (
+                "convergence of Q (step 3)",
+                paper::Q_CONVERGENCE_S,
+                t.step3_converged,
+                t.step3_start,
+            ),
+        ] {
+            row(
+                &mut m,
+                what,
+                format!("≈ {paper_s:.0} s"),
+                conv(c, s0),
+                String::new(),
+            );
+        }
     }
     for name in [
         "mpc-minus",
@@ -371,157 +256,46 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             );
         }
     }
-    row(
-        &mut m,
-        "injected line in i_b at 0.5 Hz (A)",
-        "present (Fig. 7b)".into(),
-        format!(
-            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
-            s.injected_amplitude_0p5hz_a,
-            s.reference_amplitude_0p5hz_a,
-            s.line_added_0p5hz_a,
-            s.mean_i_ex_0p5hz_a
+    for (f, fig, injected, reference, added, mean) in [
+        (
+            "0.5",
+            "7b",
+            ("injected_amplitude_0p5hz_a", s.injected_amplitude_0p5hz_a),
+            ("reference_amplitude_0p5hz_a", s.reference_amplitude_0p5hz_a),
+            ("line_added_0p5hz_a", s.line_added_0p5hz_a),
+            ("mean_i_ex_0p5hz_a", s.mean_i_ex_0p5hz_a),
         ),
-        String::new(),
-    );
-    row(
-        &mut m,
-        "injected line in i_b at 0.05 Hz (A)",
-        "present (Fig. 7c)".into(),
-        format!(
-            "{:.2} (without injection: {:.2}; line added {:.2} for a mean I_ex of {:.2})",
-            s.injected_amplitude_0p05hz_a,
-            s.reference_amplitude_0p05hz_a,
-            s.line_added_0p05hz_a,
-            s.mean_i_ex_0p05hz_a
+        (
+            "0.05",
+            "7c",
+            ("injected_amplitude_0p05hz_a", s.injected_amplitude_0p05hz_a),
+            (
+                "reference_amplitude_0p05hz_a",
+                s.reference_amplitude_0p05hz_a,
+            ),
+            ("line_added_0p05hz_a", s.line_added_0p05hz_a),
+            ("mean_i_ex_0p05hz_a", s.mean_i_ex_0p05hz_a),
         ),
-        String::new(),
-    );
-
-    let _ = writeln!(m, "\n## Energy per arm\n");
-    let _ = writeln!(
-        m,
-        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-    );
-    for x in &s.arms {
-        let en = &x.energy;
-        let _ = writeln!(
-            m,
-            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {:.0} / {:.0} | {:.1} | {} | {} | {:.1} | {} |",
-            x.name,
-            x.duration_s,
-            en.internal_kj,
-            en.battery_internal_kj,
-            en.sc_internal_kj,
-            en.delivered_kj,
-            en.loss_kj,
-            en.unmet_kj,
-            en.soc_sc_start,
-            en.soc_sc_end,
-            x.solver.median_solve_us,
-            x.solver.p99_solve_us,
-            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
-            x.solver.polish_rejected,
-            x.solver.fallbacks,
-            x.wall_time_s,
-            x.error.clone().unwrap_or_default()
+    ] {
+        let ours = match injected.1 {
+            None => s.show(injected.0, None, fixed(2)),
+            Some(x) => format!(
+                "{x:.2} (without injection: {}; line added {} for a mean I_ex of {})",
+                s.show(reference.0, reference.1, fixed(2)),
+                s.show(added.0, added.1, fixed(2)),
+                s.show(mean.0, mean.1, fixed(2)),
+            ),
+        };
+        row(
+            &mut m,
+            &format!("injected line in i_b at {f} Hz (A)"),
+            format!("present (Fig. {fig})"),
+            ours,
+            String::new(),
         );
     }
-    let _ = writeln!(m, "\n## Identification (monitored cell)\n");
-    let _ = writeln!(
-        m,
-        "Windows (from the SIC sequence; the baseline is scored over the same): R_s over [{:.0}, {:.0}) s, R_t and τ over [{:.0}, {:.0}) s, SoC and Q over [{:.0}, {:.0}) s. RMS errors include the convergence from the initial guess.\n",
-        s.sic.window_rs.from_s,
-        s.sic.window_rs.to_s,
-        s.sic.window_rc.from_s,
-        s.sic.window_rc.to_s,
-        s.sic.window_soc.from_s,
-        s.sic.window_soc.to_s
-    );
-    let _ = writeln!(
-        m,
-        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) |\n|---|---|---|"
-    );
-    let pair = |m: &mut String, what: &str, a: f64, b: f64, unit: &str| {
-        let _ = writeln!(m, "| {what} | {a:.3} {unit} | {b:.3} {unit} |");
-    };
-    pair(
-        &mut m,
-        "R_s RMS error",
-        s.sic.rs_rms_mohm,
-        s.baseline.rs_rms_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_s RMS error, second half of the window",
-        s.sic.rs_rms_second_half_mohm,
-        s.baseline.rs_rms_second_half_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_s final error",
-        s.sic.rs_final_error_mohm,
-        s.baseline.rs_final_error_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_t RMS error",
-        s.sic.rt_rms_mohm,
-        s.baseline.rt_rms_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "R_t final error",
-        s.sic.rt_final_error_mohm,
-        s.baseline.rt_final_error_mohm,
-        "mΩ",
-    );
-    pair(
-        &mut m,
-        "τ RMS error",
-        s.sic.tau_rms_s,
-        s.baseline.tau_rms_s,
-        "s",
-    );
-    pair(
-        &mut m,
-        "τ final error",
-        s.sic.tau_final_error_s,
-        s.baseline.tau_final_error_s,
-        "s",
-    );
-    pair(
-        &mut m,
-        "SoC RMS error",
-        100.0 * s.sic.soc_rms,
-        100.0 * s.baseline.soc_rms,
-        "%",
-    );
-    pair(
-        &mut m,
-        "SoC final error",
-        100.0 * s.sic.soc_final_error,
-        100.0 * s.baseline.soc_final_error,
-        "%",
-    );
-    pair(
-        &mut m,
-        "Q final error",
-        s.sic.q_final_error_ah,
-        s.baseline.q_final_error_ah,
-        "Ah",
-    );
-    pair(
-        &mut m,
-        "terminal-voltage error RMS (step 3 window)",
-        s.sic.voltage_error_rms_mv,
-        s.baseline.voltage_error_rms_mv,
-        "mV",
-    );
+    energy_section(&mut m, s);
+    identification_section(&mut m, s);
     let _ = writeln!(m, "\n## Figures\n");
     for (f, what) in FIGURES {
         let _ = writeln!(m, "- `figures/{f}`: {what}");
@@ -532,6 +306,152 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         toml::to_string(&cfg.estimator).unwrap_or_default()
     );
     m
+}
+
+/// What the pre-flight check predicted beside what the longest arms drew.
+fn preflight_section(m: &mut String, s: &Summary) {
+    let p = &s.preflight;
+    let c = &p.check;
+    let _ = writeln!(m, "## Pre-flight check\n");
+    let _ = writeln!(
+        m,
+        "Charge the pack must give over the {:.0} s of the longest arm (SC held at its reference; only the least ohmic loss counted): {:.2} Ah needed, {:.2} Ah certain (SC emptied to soc_sc_min). The monitored cell carries {:.3} Ah of it and can give {:.3} Ah (predicted lowest SoC {:.3}).\n",
+        c.run_s,
+        c.pack.needed_ah,
+        c.pack.certain_ah,
+        c.cell.needed_ah,
+        c.cell.holds_ah(),
+        c.cell.soc_min_needed
+    );
+    let _ = writeln!(
+        m,
+        "| arm | pack charge drawn (Ah) | needed / drawn | cell charge drawn (Ah) | lowest cell SoC |\n|---|---|---|---|---|"
+    );
+    for d in &p.drawn {
+        let ratio = if d.pack_ah > 0.0 {
+            format!("{:.3}", c.pack.needed_ah / d.pack_ah)
+        } else {
+            "—".into()
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {:.2} | {ratio} | {:.3} | {:.3} |",
+            d.arm, d.pack_ah, d.cell_ah, d.soc_cell_min
+        );
+    }
+    for w in &c.warnings {
+        let _ = writeln!(m, "\nWarning: {w}");
+    }
+    if let Some(r) = &c.refusal {
+        let _ = writeln!(m, "\nRun with `--no-preflight` although: {r}");
+    }
+    let _ = writeln!(m);
+}
+
+fn energy_section(m: &mut String, s: &Summary) {
+    let _ = writeln!(m, "\n## Energy per arm\n");
+    let _ = writeln!(
+        m,
+        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for x in &s.arms {
+        let en = &x.energy;
+        let solve = match (x.solver.median_solve_us, x.solver.p99_solve_us) {
+            (Some(a), Some(b)) => format!("{a:.0} / {b:.0}"),
+            _ => "no solves".into(),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {solve} | {:.1} | {} | {} | {:.1} | {} |",
+            x.name,
+            x.duration_s,
+            en.internal_kj,
+            en.battery_internal_kj,
+            en.sc_internal_kj,
+            en.delivered_kj,
+            en.loss_kj,
+            en.unmet_kj,
+            en.soc_sc_start,
+            en.soc_sc_end,
+            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
+            x.solver.polish_rejected,
+            x.solver.fallbacks,
+            x.wall_time_s,
+            x.error.clone().unwrap_or_default()
+        );
+    }
+}
+
+fn identification_section(m: &mut String, s: &Summary) {
+    let _ = writeln!(m, "\n## Identification (monitored cell)\n");
+    let window = |key: &str, w: Option<Window>| match w {
+        Some(w) => format!("[{:.0}, {:.0}) s", w.from_s, w.to_s),
+        None => s.show(&format!("sic.{key}"), None, fixed(0)),
+    };
+    let _ = writeln!(
+        m,
+        "Windows (from the steps the SIC sequence went through; the baseline is scored over the same): R_s over {}, R_t and τ over {}, SoC and Q over {}. RMS errors include the convergence from the initial guess.\n",
+        window("window_rs", s.sic.window_rs),
+        window("window_rc", s.sic.window_rc),
+        window("window_soc", s.sic.window_soc)
+    );
+    let _ = writeln!(
+        m,
+        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) |\n|---|---|---|"
+    );
+    type Field = fn(&Identification) -> Option<f64>;
+    let rows: [(&str, &str, f64, &str, Field); 11] = [
+        ("R_s RMS error", "rs_rms_mohm", 1.0, "mΩ", |i| {
+            i.rs_rms_mohm
+        }),
+        (
+            "R_s RMS error, second half of the window",
+            "rs_rms_second_half_mohm",
+            1.0,
+            "mΩ",
+            |i| i.rs_rms_second_half_mohm,
+        ),
+        ("R_s final error", "rs_final_error_mohm", 1.0, "mΩ", |i| {
+            i.rs_final_error_mohm
+        }),
+        ("R_t RMS error", "rt_rms_mohm", 1.0, "mΩ", |i| {
+            i.rt_rms_mohm
+        }),
+        ("R_t final error", "rt_final_error_mohm", 1.0, "mΩ", |i| {
+            i.rt_final_error_mohm
+        }),
+        ("τ RMS error", "tau_rms_s", 1.0, "s", |i| i.tau_rms_s),
+        ("τ final error", "tau_final_error_s", 1.0, "s", |i| {
+            i.tau_final_error_s
+        }),
+        ("SoC RMS error", "soc_rms", 100.0, "%", |i| i.soc_rms),
+        ("SoC final error", "soc_final_error", 100.0, "%", |i| {
+            i.soc_final_error
+        }),
+        ("Q final error", "q_final_error_ah", 1.0, "Ah", |i| {
+            i.q_final_error_ah
+        }),
+        (
+            "terminal-voltage error RMS (step 3 window)",
+            "voltage_error_rms_mv",
+            1.0,
+            "mV",
+            |i| i.voltage_error_rms_mv,
+        ),
+    ];
+    for (what, key, scale, unit, field) in rows {
+        let cell = |arm: &str, id: &Identification| {
+            s.show(&format!("{arm}.{key}"), field(id), |x| {
+                format!("{:.3} {unit}", scale * x)
+            })
+        };
+        let _ = writeln!(
+            m,
+            "| {what} | {} | {} |",
+            cell("sic", &s.sic),
+            cell("baseline", &s.baseline)
+        );
+    }
 }
 
 pub const FIGURES: [(&str, &str); 8] = [
@@ -667,8 +587,9 @@ pub fn write_report(
     demand: &DemandProfile,
     specs: &[ArmSpec],
     results: &[ArmResult],
+    check: &Preflight,
 ) -> Result<Summary, String> {
-    let summary = summarize(cfg, specs, results);
+    let summary = summarize(cfg, specs, results, check);
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let path = out.join("summary.json");
     std::fs::write(
@@ -689,7 +610,7 @@ pub fn write_report(
         "Power demand",
         "time (s)",
         &[Panel::new(
-            format!("{} cycle", cfg.scenario.cycle),
+            cfg.scenario_label(),
             "P_d (kW)",
             vec![Series::line("P_d", d)],
         )],
