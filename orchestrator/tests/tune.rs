@@ -30,7 +30,11 @@ fn replaying_the_baseline_arm_gives_its_estimates_bit_for_bit() {
     let spec = specs.iter().find(|s| s.name == "baseline").unwrap();
     let r = run_arm(spec, |_| {});
     assert!(r.error.is_none(), "{:?}", r.error);
-    let trace = Trace::from_arm(cfg.plant.seed, &r);
+    let trace = Trace::from_arm(
+        cfg.plant.seed,
+        spec.estimator_config.sequencer.switching,
+        &r,
+    );
     let mut ekf = MultiScaleEkf::new(&cfg.estimator).unwrap();
     for (s, rec) in trace.samples.iter().zip(&r.samples) {
         ekf.update(&s.m).unwrap();

@@ -240,6 +240,15 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
         s.show("sic.soc_final_error", s.sic.soc_final_error, pct),
         s.show("baseline.soc_final_error", s.baseline.soc_final_error, pct),
     );
+    if let Some(t) = &s.baseline_tuned {
+        println!(
+            "baseline as tuned (`hess tune`): R_s RMS {} mΩ, R_t / τ RMS {} mΩ / {} s, SoC final {}",
+            s.show("baseline_tuned.rs_rms_mohm", t.rs_rms_mohm, f(2)),
+            s.show("baseline_tuned.rt_rms_mohm", t.rt_rms_mohm, f(2)),
+            s.show("baseline_tuned.tau_rms_s", t.tau_rms_s, f(2)),
+            s.show("baseline_tuned.soc_final_error", t.soc_final_error, pct),
+        );
+    }
     println!(
         "injected line in i_b (A): {} at 0.5 Hz, {} at 0.05 Hz",
         s.show(

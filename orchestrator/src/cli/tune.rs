@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args as ClapArgs, ValueEnum};
 
+use crate::estimation::Switching;
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::tune::{Target, record, to_toml, tune};
 
@@ -63,10 +64,19 @@ pub fn run(args: &Args) -> Result<(), String> {
         ));
     }
     // Each tuning run has as many cycles as the evaluation's (its steps follow its cycle).
+    let eval_cycle_s = cfg.demand()?.cycle_duration();
     let mut runs = Vec::new();
     for name in &args.cycles {
         let mut c = cfg.clone();
         c.scenario.cycle = name.clone();
+        // The SIC steps keep their length in cycles (one each in the paper preset).
+        let ratio = c.demand()?.cycle_duration() / eval_cycle_s;
+        if let Switching::Durations { step1_s, step2_s } = c.estimator.sequencer.switching {
+            c.estimator.sequencer.switching = Switching::Durations {
+                step1_s: step1_s * ratio,
+                step2_s: step2_s * ratio,
+            };
+        }
         c.validate()?;
         runs.push(c);
     }

@@ -160,14 +160,31 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         }),
         rel(s.sic.rs_rms_mohm, paper::RS_RMS_MPC_PLUS_MOHM),
     );
+    if let Some(t) = &s.baseline_tuned {
+        row(
+            &mut m,
+            "R_s RMS error, MPC− + multi-scale EKF as tuned (mΩ)",
+            "—".into(),
+            s.show("baseline_tuned.rs_rms_mohm", t.rs_rms_mohm, fixed(2)),
+            String::new(),
+        );
+    }
+    // Against the best baseline we have: the tuned one where the configuration has it.
+    let best_baseline = s
+        .baseline_tuned
+        .as_ref()
+        .and_then(|t| t.rs_rms_mohm)
+        .into_iter()
+        .chain(s.baseline.rs_rms_mohm)
+        .reduce(f64::min);
     let reduction = s
         .sic
         .rs_rms_mohm
-        .zip(s.baseline.rs_rms_mohm)
+        .zip(best_baseline)
         .map(|(x, y)| 100.0 * (1.0 - x / y));
     row(
         &mut m,
-        "R_s RMS error reduction, MPC+ vs MPC−",
+        "R_s RMS error reduction, MPC+ vs MPC− (the better baseline)",
         "47.4 %".into(),
         reduction.map_or("not reached (an R_s error above is missing)".into(), |r| {
             format!("{r:.1} %")
@@ -194,6 +211,15 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         soc("baseline", &s.baseline),
         String::new(),
     );
+    if let Some(t) = &s.baseline_tuned {
+        row(
+            &mut m,
+            "SoC error, MPC− + multi-scale EKF as tuned",
+            "—".into(),
+            soc("baseline_tuned", t),
+            String::new(),
+        );
+    }
     row(
         &mut m,
         "SoC error, MPC+ + sequential",
@@ -395,9 +421,16 @@ fn identification_section(m: &mut String, s: &Summary) {
         window("window_rc", s.sic.window_rc),
         window("window_soc", s.sic.window_soc)
     );
+    let tuned = s.baseline_tuned.as_ref();
     let _ = writeln!(
         m,
-        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) |\n|---|---|---|"
+        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) as described |{}\n|---|---|---|{}",
+        if tuned.is_some() {
+            " baseline as tuned (`hess tune`, `[baseline_tuned]`) |"
+        } else {
+            ""
+        },
+        if tuned.is_some() { "---|" } else { "" }
     );
     type Field = fn(&Identification) -> Option<f64>;
     let rows: [(&str, &str, f64, &str, Field); 11] = [
@@ -447,9 +480,13 @@ fn identification_section(m: &mut String, s: &Summary) {
         };
         let _ = writeln!(
             m,
-            "| {what} | {} | {} |",
+            "| {what} | {} | {} |{}",
             cell("sic", &s.sic),
-            cell("baseline", &s.baseline)
+            cell("baseline", &s.baseline),
+            tuned.map_or(String::new(), |t| format!(
+                " {} |",
+                cell("baseline_tuned", t)
+            ))
         );
     }
 }

@@ -59,7 +59,11 @@ pub struct Summary {
     pub injection_cost_0p5hz_percent: Option<f64>,
     pub injection_cost_0p05hz_percent: Option<f64>,
     pub sic: Identification,
+    /// The baseline as described (reads `[estimator]`, like the SIC arm).
     pub baseline: Identification,
+    /// The baseline as tuned by `hess tune` (`[baseline_tuned]`), when the configuration has it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_tuned: Option<Identification>,
     pub step_times: Option<crate::estimation::sequencer::StepTimes>,
     /// Amplitude of the battery current at the injection frequencies in the SIC run's step
     /// windows (A), of the same in a reference arm without injection over the same window
@@ -363,6 +367,10 @@ pub fn summarize(
     let mean_i_ex_0p05hz_a = line("mean_i_ex_0p05hz_a", sic, w_rc, &mean_i_ex);
     let sic_id = identification("sic", sic, &windows, &mut scores);
     let baseline_id = identification("baseline", baseline, &windows, &mut scores);
+    let baseline_tuned_id = specs
+        .iter()
+        .position(|s| s.name == "baseline-tuned")
+        .map(|k| identification("baseline_tuned", &results[k], &windows, &mut scores));
     for (k, w) in ["window_rs", "window_rc", "window_soc"]
         .iter()
         .zip(&windows)
@@ -381,6 +389,7 @@ pub fn summarize(
         injection_cost_0p05hz_percent,
         sic: sic_id,
         baseline: baseline_id,
+        baseline_tuned: baseline_tuned_id,
         step_times: sic.step_times,
         injected_amplitude_0p5hz_a,
         injected_amplitude_0p05hz_a,

@@ -386,6 +386,27 @@ mod tests {
     }
 
     #[test]
+    fn baseline_tuned_patches_the_estimator_key_by_key_and_names_bad_keys() {
+        let paper = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
+        let tuned = paper
+            .baseline_tuned_estimator()
+            .unwrap()
+            .expect("the preset has it");
+        assert_ne!(
+            tuned.multiscale.max_rel_step,
+            paper.estimator.multiscale.max_rel_step
+        );
+        // Keys it does not set come from [estimator] (the preset's sensor noise, not the default).
+        assert_eq!(
+            tuned.model.v_noise_std_v,
+            paper.estimator.model.v_noise_std_v
+        );
+        let bad = format!("{PAPER_PRESET}\n[baseline_tuned.step9]\nx = 1.0\n");
+        let e = RunConfig::from_toml("bad.toml", &bad).unwrap_err();
+        assert!(e.contains("baseline_tuned") && e.contains("step9"), "{e}");
+    }
+
+    #[test]
     fn unknown_keys_and_bad_values_are_named() {
         let e = RunConfig::from_toml("x.toml", "[scenario]\ncycels = 3\n").unwrap_err();
         assert!(e.contains("cycels"), "{e}");

@@ -11,7 +11,8 @@
 //!
 //! **Objective** (smaller is better): the sum over the estimator's parameters of the RMS error
 //! relative to the truth, each over its window, averaged over the tuning seeds:
-//! `J = Σ_θ RMS((θ̂ − θ)/θ)` for θ ∈ {R_s, R_t, τ, Q, SoC}. Windows: the whole run for the
+//! `J = Σ_θ RMS(clip((θ̂ − θ)/θ, ±1))` for θ ∈ {R_s, R_t, τ, Q, SoC} (the clip keeps an estimate
+//! sitting at a bound from outweighing every other term). Windows: the whole run for the
 //! multi-scale EKF (it estimates everything at once); step 1 for R_s, step 2 for R_t and τ, step 3
 //! for SoC and Q for the sequential estimator (each step's own job). A replay that fails
 //! numerically scores +∞.
@@ -28,7 +29,7 @@ use serde::Serialize;
 
 use crate::estimation::{
     Estimates, EstimationError, Estimator, EstimatorConfig, EstimatorStep, Measurement,
-    MultiScaleEkf, SequentialEstimator,
+    MultiScaleEkf, SequentialEstimator, Switching,
 };
 use crate::runner::config::RunConfig;
 use crate::runner::experiment::arm_specs;
@@ -71,11 +72,13 @@ pub struct TraceSample {
 #[derive(Debug, Clone)]
 pub struct Trace {
     pub seed: i32,
+    /// The step durations of the recorded run (its cycle's), which the replay keeps.
+    pub switching: Switching,
     pub samples: Vec<TraceSample>,
 }
 
 impl Trace {
-    pub fn from_arm(seed: i32, r: &ArmResult) -> Self {
+    pub fn from_arm(seed: i32, switching: Switching, r: &ArmResult) -> Self {
         let samples = r
             .samples
             .iter()
@@ -92,7 +95,11 @@ impl Trace {
                 soc: s.soc_cell,
             })
             .collect();
-        Self { seed, samples }
+        Self {
+            seed,
+            switching,
+            samples,
+        }
     }
 }
 
@@ -185,7 +192,9 @@ struct Rms {
 
 impl Rms {
     fn push(&mut self, est: f64, truth: f64) {
-        self.sum += ((est - truth) / truth).powi(2);
+        // Clipped at ±100 %: an estimate at a bound (1/Q at its floor is 8x the capacity) would
+        // otherwise outweigh every other term and the search would trade them all for it.
+        self.sum += ((est - truth) / truth).clamp(-1.0, 1.0).powi(2);
         self.n += 1;
     }
     fn value(&self) -> f64 {
@@ -202,9 +211,11 @@ fn replay_one(
     cfg: &EstimatorConfig,
     trace: &Trace,
 ) -> Result<Score, EstimationError> {
+    let mut cfg = cfg.clone();
+    cfg.sequencer.switching = trace.switching;
     let mut est: Box<dyn Estimator> = match target {
-        Target::MultiScale => Box::new(MultiScaleEkf::new(cfg)?),
-        Target::Sequential => Box::new(SequentialEstimator::new(cfg.clone())?),
+        Target::MultiScale => Box::new(MultiScaleEkf::new(&cfg)?),
+        Target::Sequential => Box::new(SequentialEstimator::new(cfg)?),
     };
     let mut rms = [Rms::default(); 5];
     for s in &trace.samples {
@@ -274,7 +285,11 @@ pub fn record(cfg: &RunConfig, target: Target, seeds: &[i32]) -> Result<Vec<Trac
                 spec.name
             ));
         }
-        traces.push(Trace::from_arm(seed, &r));
+        traces.push(Trace::from_arm(
+            seed,
+            spec.estimator_config.sequencer.switching,
+            &r,
+        ));
     }
     Ok(traces)
 }
