@@ -119,6 +119,26 @@ pub fn rms_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f64
     (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt()
 }
 
+/// The band of [`convergence_time`]: within ±5 % of the truth.
+pub const CONVERGENCE_BAND: f64 = 0.05;
+
+/// Convergence, one definition for every arm: the time from the start of `w` until the estimate
+/// is within ±[`CONVERGENCE_BAND`] of the truth (relative) for the rest of `w`. NaN if it is
+/// outside the band at the end of `w` (it has not converged) or `w` holds no estimate.
+pub fn convergence_time(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f64)) -> f64 {
+    let inside: Vec<&Sample> = samples.iter().filter(|s| w.contains(s.t)).collect();
+    let outside = |s: &&Sample| {
+        let (e, t) = f(s);
+        !(e.is_finite() && ((e - t) / t).abs() <= CONVERGENCE_BAND)
+    };
+    match inside.iter().rposition(outside) {
+        None if inside.is_empty() => f64::NAN,
+        None => 0.0,
+        Some(k) if k + 1 == inside.len() => f64::NAN,
+        Some(k) => inside[k + 1].t - w.from_s,
+    }
+}
+
 /// Error of the last estimate in `w`.
 pub fn final_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f64)) -> f64 {
     samples

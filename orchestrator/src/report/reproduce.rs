@@ -227,40 +227,61 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         soc("sic", &s.sic),
         String::new(),
     );
-    let conv = |x: Option<f64>, start: Option<f64>| match (x, start) {
-        (Some(c), Some(s0)) => format!("{:.0} s", c - s0),
-        (None, Some(_)) => "not converged".into(),
-        _ => "not reached".into(),
-    };
-    if let Some(t) = s.step_times {
-        for (what, paper_s, c, s0) in [
-            (
-                "convergence of R_s (step 1)",
-                paper::RS_CONVERGENCE_S,
-                t.step1_converged,
-                t.step1_start,
+    // Convergence, one definition for every arm: within ±5 % of the truth for good, from the
+    // start of the parameter's window (the sequencer's own test, which decides the switch in
+    // `convergence` mode, is in the step-times section).
+    let tuned = s.baseline_tuned.as_ref();
+    for (what, paper_s, key, field) in [
+        (
+            "convergence of R_s (step-1 window)",
+            paper::RS_CONVERGENCE_S,
+            "rs_convergence_s",
+            (|i: &Identification| i.rs_convergence_s) as fn(&Identification) -> Option<f64>,
+        ),
+        (
+            "convergence of R_t (step-2 window)",
+            paper::RC_CONVERGENCE_S,
+            "rt_convergence_s",
+            |i| i.rt_convergence_s,
+        ),
+        (
+            "convergence of τ (step-2 window)",
+            paper::RC_CONVERGENCE_S,
+            "tau_convergence_s",
+            |i| i.tau_convergence_s,
+        ),
+        (
+            "convergence of Q (step-3 window)",
+            paper::Q_CONVERGENCE_S,
+            "q_convergence_s",
+            |i| i.q_convergence_s,
+        ),
+    ] {
+        let secs = |arm: &str, id: &Identification| {
+            s.show(&format!("{arm}.{key}"), field(id), |x| format!("{x:.1} s"))
+        };
+        row(
+            &mut m,
+            &format!(
+                "{what}, within ±5 % for good: SIC / baseline{}",
+                if tuned.is_some() {
+                    " / tuned baseline"
+                } else {
+                    ""
+                }
             ),
-            (
-                "convergence of R_t, τ (step 2)",
-                paper::RC_CONVERGENCE_S,
-                t.step2_converged,
-                t.step2_start,
+            format!("≈ {paper_s:.0} s (SIC)"),
+            format!(
+                "{} / {}{}",
+                secs("sic", &s.sic),
+                secs("baseline", &s.baseline),
+                tuned.map_or(String::new(), |t| format!(
+                    " / {}",
+                    secs("baseline_tuned", t)
+                ))
             ),
-            (
-                "convergence of Q (step 3)",
-                paper::Q_CONVERGENCE_S,
-                t.step3_converged,
-                t.step3_start,
-            ),
-        ] {
-            row(
-                &mut m,
-                what,
-                format!("≈ {paper_s:.0} s"),
-                conv(c, s0),
-                String::new(),
-            );
-        }
+            String::new(),
+        );
     }
     for name in [
         "mpc-minus",

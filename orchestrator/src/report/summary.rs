@@ -44,6 +44,12 @@ pub struct Identification {
     pub soc_final_error: Option<f64>,
     pub q_final_error_ah: Option<f64>,
     pub voltage_error_rms_mv: Option<f64>,
+    /// Convergence (s from the window's start until within ±5 % of the truth for good,
+    /// [`metrics::convergence_time`]): the same definition for every arm.
+    pub rs_convergence_s: Option<f64>,
+    pub rt_convergence_s: Option<f64>,
+    pub tau_convergence_s: Option<f64>,
+    pub q_convergence_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -230,6 +236,27 @@ fn identification(
         from_s: 0.5 * (w.from_s + w.to_s),
         to_s: w.to_s,
     });
+    // Not converged is a result, not missing data: say so.
+    let mut converged = |field: &str, w: &Result<Window, String>, f: fn(&Sample) -> (f64, f64)| {
+        let key = format!("{name}.{field}");
+        match w {
+            Ok(w) if r.samples.iter().any(|s| w.contains(s.t)) => {
+                scores.keep(&key, metrics::convergence_time(&r.samples, *w, f), || {
+                    format!(
+                        "not converged (outside ±{:.0} % of the truth at the end of [{:.0}, {:.0}) s)",
+                        100.0 * metrics::CONVERGENCE_BAND,
+                        w.from_s,
+                        w.to_s
+                    )
+                })
+            }
+            _ => scores.over(&key, r, w, |_, _| f64::NAN),
+        }
+    };
+    let rs_convergence_s = converged("rs_convergence_s", w_rs, rs);
+    let rt_convergence_s = converged("rt_convergence_s", w_rc, rt);
+    let tau_convergence_s = converged("tau_convergence_s", w_rc, tau);
+    let q_convergence_s = converged("q_convergence_s", w_soc, q);
     let mut m = |field: &str, w: &Result<Window, String>, f: &dyn Fn(&[Sample], Window) -> f64| {
         scores.over(&format!("{name}.{field}"), r, w, f)
     };
@@ -258,6 +285,10 @@ fn identification(
             w_soc,
             &rms(1e3, |s| (s.voltage_error_v, 0.0)),
         ),
+        rs_convergence_s,
+        rt_convergence_s,
+        tau_convergence_s,
+        q_convergence_s,
     }
 }
 
