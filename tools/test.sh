@@ -14,10 +14,16 @@ step "format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "plant FMU: model description up to date, package"
+step "plant and controller FMUs: model descriptions up to date, package the plant"
 cargo xtask model-description --check
 cargo xtask package-fmu
 export HESS_FMU="$PWD/target/fmu/HessPlant.fmu"
+
+step "controller FMU and system: package (HessController.fmu, HessSystem.ssp)"
+cargo xtask package-controller-fmu
+cargo xtask package-ssp
+export HESS_CONTROLLER_FMU="$PWD/target/fmu/HessController.fmu"
+export HESS_SSP="$PWD/target/fmu/HessSystem.ssp"
 
 step "unit, integration and end-to-end tests (fmpy cross-checks included)"
 cargo test --workspace --release

@@ -98,6 +98,38 @@ pub fn plant_fmu() -> PathBuf {
     path
 }
 
+/// The packaged controller FMU (`HESS_CONTROLLER_FMU`, default
+/// `target/fmu/HessController.fmu`); panics with the fix if it is missing.
+pub fn controller_fmu() -> PathBuf {
+    packaged(
+        "HESS_CONTROLLER_FMU",
+        "target/fmu/HessController.fmu",
+        "cargo xtask package-controller-fmu",
+    )
+}
+
+/// The packaged system (`HESS_SSP`, default `target/fmu/HessSystem.ssp`); panics with the fix
+/// if it is missing.
+pub fn system_ssp() -> PathBuf {
+    packaged(
+        "HESS_SSP",
+        "target/fmu/HessSystem.ssp",
+        "cargo xtask package-ssp",
+    )
+}
+
+fn packaged(var: &str, default: &str, fix: &str) -> PathBuf {
+    let path = std::env::var_os(var)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join(default));
+    assert!(
+        path.is_file(),
+        "{} is missing: run `{fix}` (tools/test.sh does it) or set {var}",
+        path.display()
+    );
+    path
+}
+
 /// The Python with fmpy (`HESS_PYTHON`); panics with the fix if it is missing.
 pub fn python() -> PathBuf {
     let path = std::env::var_os("HESS_PYTHON")

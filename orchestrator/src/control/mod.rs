@@ -27,7 +27,7 @@ mod sparse;
 use serde::{Deserialize, Serialize};
 
 pub use active_set::Reject;
-pub use mpc::Mpc;
+pub use mpc::{Mpc, MpcMemory, WarmMemory};
 pub use params::{HessLimits, Injection, MpcParams, SolverSettings};
 pub use plan::{Plan, PlanCheck};
 

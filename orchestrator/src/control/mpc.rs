@@ -30,6 +30,23 @@ struct Warm {
     y: Vec<f64>,
 }
 
+/// The memory of an [`Mpc`] between solves, in plain data (see [`Mpc::memory`]).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct MpcMemory {
+    /// The last accepted plan: solve time, i_b, I_ex, SC powers (kW).
+    pub prev: Option<(f64, f64, f64, Vec<f64>)>,
+    pub warm: Option<WarmMemory>,
+}
+
+/// A certified active set with its multipliers (see `active_set.rs`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WarmMemory {
+    pub sigma: Vec<i8>,
+    pub balance: bool,
+    pub ineqs: Vec<usize>,
+    pub y: Vec<f64>,
+}
+
 /// How a solution was obtained (the solver-side part of [`Diagnostics`]).
 struct Solved {
     status: SolveStatus,
@@ -146,6 +163,75 @@ impl Mpc {
     pub fn reset(&mut self) {
         self.prev = None;
         self.warm = None;
+    }
+
+    /// What the next solve depends on besides its input: the stored plan (fallback) and the
+    /// certified active set of the warm path. Restoring it with [`Mpc::restore_memory`] on an
+    /// `Mpc` built from the same parameters makes the next solves identical (FMU states).
+    pub fn memory(&self) -> MpcMemory {
+        MpcMemory {
+            prev: self
+                .prev
+                .as_ref()
+                .map(|p| (p.t0, p.i_b, p.i_ex, p.p_sc_kw.clone())),
+            warm: self.warm.as_ref().map(|w| WarmMemory {
+                sigma: w.set.sigma.clone(),
+                balance: w.set.balance,
+                ineqs: w.set.ineqs.clone(),
+                y: w.y.clone(),
+            }),
+        }
+    }
+
+    /// Restore a [`MpcMemory`] taken from an `Mpc` with the same parameters. A memory whose
+    /// sizes do not fit this problem is refused (nothing changes).
+    pub fn restore_memory(&mut self, m: &MpcMemory) -> Result<(), ControlError> {
+        let n = self.params.horizon;
+        if let Some((_, _, _, p)) = &m.prev
+            && p.len() != n
+        {
+            return Err(ControlError::InvalidParams(format!(
+                "stored plan has {} steps, the horizon is {n}",
+                p.len()
+            )));
+        }
+        let nominal = Nlp::new(
+            &self.params,
+            &StepData {
+                t: 0.0,
+                p_demand_kw: 0.0,
+                soc_b: 0.5 * (self.params.limits.soc_b_min + self.params.limits.soc_b_max),
+                v_sc: 0.9 * self.params.limits.v_sc_max,
+                r_s_hat: self.params.limits.r_s,
+            },
+        );
+        if let Some(w) = &m.warm
+            && (w.sigma.len() != n
+                || w.sigma.iter().any(|s| !(-1..=1).contains(s))
+                || w.y.len() != nominal.dim
+                || w.y.iter().any(|y| !y.is_finite())
+                || !w.ineqs.windows(2).all(|p| p[0] < p[1])
+                || w.ineqs.iter().any(|&i| i >= nominal.ineqs.len()))
+        {
+            return Err(ControlError::InvalidParams(
+                "stored active set does not fit the horizon".into(),
+            ));
+        }
+        self.prev = m.prev.as_ref().map(|(t0, i_b, i_ex, p)| StoredPlan {
+            t0: *t0,
+            i_b: *i_b,
+            i_ex: *i_ex,
+            p_sc_kw: p.clone(),
+        });
+        self.warm = m.warm.as_ref().map(|w| Warm {
+            set: ActiveSet {
+                sigma: w.sigma.clone(),
+                balance: w.balance,
+                ineqs: w.ineqs.clone(),
+            },
+            y: w.y.clone(),
+        });
+        Ok(())
     }
 
     /// Solve one step and return the full plan with the decision (None plan on fallback).

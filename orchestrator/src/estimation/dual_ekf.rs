@@ -27,7 +27,7 @@ fn project_soc(mut x: V2) -> V2 {
 }
 
 /// The parameters step 3 takes from steps 1–2.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FixedRc {
     /// `R_s` (Ω).
     pub r_s: f64,
@@ -37,7 +37,7 @@ pub struct FixedRc {
     pub tau: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DualEkf {
     ocv: OcvModel,
     eta: f64,

@@ -47,7 +47,7 @@ const RT: usize = 2;
 const TAU: usize = 3;
 const G: usize = 4;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RcEkf {
     hp_i: HighPass,
     hp_v: HighPass,

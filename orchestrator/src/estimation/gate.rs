@@ -7,7 +7,7 @@
 
 use super::config::GatingConfig;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExcitationGate {
     cfg: GatingConfig,
     /// Windowed mean square of the current (A²).

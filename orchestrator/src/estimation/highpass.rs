@@ -22,7 +22,7 @@ use super::EstimationError;
 /// Relative change of the sample time above which the coefficients are redesigned.
 const REDESIGN_TOL: f64 = 1e-9;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HighPass {
     /// Cut-off (−3 dB) frequency `f_c` (Hz).
     cutoff_hz: f64,

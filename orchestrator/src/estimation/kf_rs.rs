@@ -14,7 +14,7 @@ use super::gate::ExcitationGate;
 use super::highpass::HighPass;
 use super::{EstimationError, Measurement, checked_dt};
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RsKf {
     hp_i: HighPass,
     hp_v: HighPass,

@@ -71,7 +71,7 @@ impl Measurement {
 }
 
 /// Which filter is producing the estimates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorStep {
     /// Sequential step 1: `R_s` from 0.1 Hz high-passed signals (0.5 Hz injection wanted).
@@ -86,7 +86,7 @@ pub enum EstimatorStep {
 
 /// The estimates at one instant, in the paper's terms. Variances are those of the filter that owns
 /// the estimate; an estimate no filter has touched yet keeps its initial guess and initial variance.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Estimates {
     /// Time of the last accepted measurement (s); NaN (serialised as null) before the first.
     pub t: f64,

@@ -46,7 +46,7 @@ const RT: usize = 1;
 const TAU: usize = 2;
 const IQ: usize = 3;
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MultiScaleEkf {
     ocv: OcvModel,
     eta: f64,

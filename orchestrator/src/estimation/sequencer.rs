@@ -18,7 +18,7 @@ use super::kf_rs::RsKf;
 use super::{Estimates, EstimationError, Estimator, EstimatorStep, Measurement, checked_dt};
 
 /// When each step started and when its convergence test first passed (absolute times, s).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, serde::Deserialize)]
 pub struct StepTimes {
     pub step1_start: Option<f64>,
     pub step1_converged: Option<f64>,
@@ -29,7 +29,7 @@ pub struct StepTimes {
 }
 
 /// Convergence tracker of one step: windowed history of its parameters.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 struct Tracker {
     test: ConvergenceTest,
     start: f64,
@@ -81,7 +81,7 @@ impl Tracker {
 
 // One stage per estimator, replaced in place: the size difference between variants is no cost.
 #[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 enum Stage {
     One(RsKf),
     Two {
@@ -97,7 +97,7 @@ enum Stage {
 }
 
 /// Steps 1 → 2 → 3 of the sequential algorithm.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct SequentialEstimator {
     cfg: EstimatorConfig,
     stage: Stage,

@@ -3,6 +3,7 @@
 
 pub mod closed_loop;
 pub mod config;
+pub mod digital;
 pub mod experiment;
 pub mod plant;
 pub mod tracking;

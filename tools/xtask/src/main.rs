@@ -4,6 +4,11 @@
 //! - `package-fmu [--out PATH]`: build the plant cdylib in release and write `HessPlant.fmu`
 //!   (default `target/fmu/HessPlant.fmu`) with the model description, the binary and a short
 //!   HTML documentation of the variables.
+//! - the controller FMU and the system: see `controller.rs` (`package-controller-fmu`,
+//!   `package-ssp`; `model-description` covers both FMUs).
+
+mod controller;
+mod ssp;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -13,7 +18,7 @@ use hess_plant::fmi::model_description::{MODEL_IDENTIFIER, model_description_xml
 use hess_plant::fmi::variables::{Access, VARIABLES};
 use hess_plant::physics::PlantParams;
 
-fn root() -> PathBuf {
+pub(crate) fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
         .canonicalize()
@@ -140,7 +145,11 @@ fn package_fmu(out: &Path) -> Result<(), String> {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("model-description") => model_description(args.iter().any(|a| a == "--check")),
+        Some("model-description") => {
+            let check = args.iter().any(|a| a == "--check");
+            model_description(check).and_then(|()| controller::model_description(check))
+        }
+        Some(task @ ("package-controller-fmu" | "package-ssp")) => controller::run(task, &args),
         Some("package-fmu") => {
             let out = args
                 .iter()
@@ -151,7 +160,7 @@ fn main() -> ExitCode {
             package_fmu(&out)
         }
         _ => {
-            Err("usage: cargo xtask model-description [--check] | package-fmu [--out PATH]".into())
+            Err("usage: cargo xtask model-description [--check] | package-fmu [--out PATH] | package-controller-fmu [--out PATH] | package-ssp [--out PATH]".into())
         }
     };
     match result {

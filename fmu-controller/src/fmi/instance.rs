@@ -1,0 +1,557 @@
+//! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`DigitalController`], in
+//! plain Rust types. `exports.rs` converts pointers and calls these methods.
+//!
+//! **Timing** (the controller's, not the master's): samples at `t_0 + n T_s` (`T_s` = 0.2 s for
+//! MPC+ 0.5 Hz, 1 s otherwise; the grid restarts where `T_s` changes). A `fmi2DoStep` that starts
+//! at a sample instant takes the inputs (the measurements of that instant) and decides a command;
+//! the step that ends at the next sample instant publishes it. So the measurements of sample k
+//! decide the command output over `[t_{k+1}, t_{k+2})`: a one-sample delay, the same for every
+//! communication step that divides the sample times. A step that would cross a sample instant
+//! is refused with `fmi2Error`.
+
+use orchestrator::runner::digital::{
+    Arm, DemandSource, DigitalConfig, DigitalController, DigitalInputs, DigitalState,
+};
+
+use super::logger::{Category, Logger};
+use super::variables::{self, Access, BoolParameter, EnumParameter, N_INPUTS, ValueReference};
+
+pub use super::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
+use State::*;
+
+/// Everything an FMU state (`fmi2GetFMUstate`) captures.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Core {
+    pub mode: State,
+    pub config: DigitalConfig,
+    pub inputs: [f64; N_INPUTS],
+    pub start_time: f64,
+    pub time: f64,
+    pub last_successful_time: f64,
+    /// The controller's sample-to-sample state; `None` before fmi2ExitInitializationMode.
+    pub unit: Option<DigitalState>,
+}
+
+impl Core {
+    pub fn new() -> Self {
+        Self {
+            mode: Instantiated,
+            config: DigitalConfig::default(),
+            inputs: [0.0; N_INPUTS],
+            start_time: 0.0,
+            time: 0.0,
+            last_successful_time: 0.0,
+            unit: None,
+        }
+    }
+}
+
+pub struct Instance {
+    pub logger: Logger,
+    pub core: Core,
+    /// The controller built from `core.config` (MPC solvers are not part of `Core`: they are
+    /// rebuilt from the configuration, and their memory lives in `core.unit`).
+    pub unit: Option<DigitalController>,
+    /// FMU states handed out and not yet freed (addresses of `Box<Core>`).
+    pub states: std::collections::HashSet<usize>,
+    /// Whether the "inputs not valid" message was logged since the inputs were last valid.
+    warned_invalid: bool,
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        for &ptr in &self.states {
+            // SAFETY: every address in `states` is a live Box<Core> made by this instance.
+            drop(unsafe { Box::from_raw(ptr as *mut Core) });
+        }
+    }
+}
+
+/// Tolerance on sample instants (s): a master that accumulates `t += h` drifts from the grid by
+/// rounding (about 1e-12 s after 10^4 steps); sample times are at least 1 ms.
+const TOLERANCE: f64 = 1e-7;
+
+impl Instance {
+    pub fn new(logger: Logger) -> Self {
+        Self {
+            logger,
+            core: Core::new(),
+            unit: None,
+            states: Default::default(),
+            warned_invalid: false,
+        }
+    }
+
+    pub fn error(&mut self, function: &str, message: impl std::fmt::Display) -> Status {
+        self.logger
+            .log(Category::Error, &format!("{function}: {message}"));
+        if self.core.mode != Fatal {
+            self.core.mode = Error;
+        }
+        Status::Error
+    }
+
+    pub fn event(&self, message: impl std::fmt::Display) {
+        self.logger.log(Category::Events, &message.to_string());
+    }
+
+    pub fn check_mode(&mut self, function: &str, allowed: &[State]) -> Option<Status> {
+        if allowed.contains(&self.core.mode) {
+            None
+        } else {
+            let mode = self.core.mode;
+            Some(self.error(function, format!("illegal call in state {mode:?}")))
+        }
+    }
+
+    pub fn setup_experiment(&mut self, start_time: f64) -> Status {
+        const F: &str = "fmi2SetupExperiment";
+        if let Some(s) = self.check_mode(F, &[Instantiated]) {
+            return s;
+        }
+        if !start_time.is_finite() {
+            return self.error(F, format!("startTime {start_time} is not finite"));
+        }
+        self.core.start_time = start_time;
+        self.core.time = start_time;
+        self.core.last_successful_time = start_time;
+        self.event(format!("{F}: startTime = {start_time}"));
+        Status::Ok
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        if let Some(s) = self.check_mode("fmi2EnterInitializationMode", &[Instantiated]) {
+            return s;
+        }
+        self.core.mode = InitializationMode;
+        self.event("fmi2EnterInitializationMode");
+        Status::Ok
+    }
+
+    /// Build the controller from the parameters (every key checked, the message names it).
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        const F: &str = "fmi2ExitInitializationMode";
+        if let Some(s) = self.check_mode(F, &[InitializationMode]) {
+            return s;
+        }
+        match DigitalController::new(self.core.config.clone(), self.core.start_time) {
+            Ok(unit) => {
+                self.core.unit = Some(unit.state());
+                self.unit = Some(unit);
+            }
+            Err(e) => return self.error(F, e),
+        }
+        self.core.mode = StepComplete;
+        self.event(format!(
+            "{F}: arm {}, demand from {}, power tracking {}",
+            self.core.config.arm.name(),
+            self.core.config.demand_source.name(),
+            if self.core.config.power_tracking {
+                "on"
+            } else {
+                "off"
+            }
+        ));
+        Status::Ok
+    }
+
+    pub fn terminate(&mut self) -> Status {
+        if let Some(s) = self.check_mode("fmi2Terminate", &[StepComplete, StepFailed]) {
+            return s;
+        }
+        self.core.mode = Terminated;
+        self.event("fmi2Terminate");
+        Status::Ok
+    }
+
+    pub fn reset(&mut self) -> Status {
+        if let Some(s) = self.check_mode("fmi2Reset", RESET_OR_FREE) {
+            return s;
+        }
+        self.core = Core::new();
+        self.unit = None;
+        self.warned_invalid = false;
+        self.event("fmi2Reset: back to Instantiated with default parameters");
+        Status::Ok
+    }
+
+    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
+    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+        (self.core.mode == StepComplete).then(|| {
+            self.error(
+                function,
+                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
+            )
+        })
+    }
+
+    /// Apply `edit` to the JSON form of the configuration and read it back; a value the
+    /// configuration refuses leaves everything unchanged.
+    fn edit_config(
+        config: &DigitalConfig,
+        path: &[String],
+        value: serde_json::Value,
+    ) -> Result<DigitalConfig, String> {
+        let mut json = variables::config_json(config);
+        let mut slot = &mut json;
+        for k in path {
+            slot = &mut slot[k.as_str()];
+        }
+        *slot = value;
+        serde_json::from_value(json).map_err(|e| e.to_string())
+    }
+
+    pub fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
+        const F: &str = "fmi2SetReal";
+        if let Some(s) = self.check_mode(F, SETTERS) {
+            return s;
+        }
+        let mut inputs = self.core.inputs;
+        let mut config = self.core.config.clone();
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            match &var.access {
+                Access::RealInput(i) => {
+                    // Inputs may be anything: a non-finite one makes the next sample command
+                    // zero with a warning (a master may feed garbage before it has data).
+                    inputs[*i] = value;
+                }
+                Access::RealParameter { path, min, max } => {
+                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                        return refused;
+                    }
+                    if !(value.is_finite() && *min <= value && value <= *max) {
+                        return self.error(
+                            F,
+                            format!("{} = {value} is outside its range [{min}, {max}]", var.name),
+                        );
+                    }
+                    match Self::edit_config(&config, path, serde_json::json!(value)) {
+                        Ok(c) => config = c,
+                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                    }
+                }
+                _ => {
+                    return self.error(F, format!("{} is not a Real input or parameter", var.name));
+                }
+            }
+        }
+        self.core.inputs = inputs;
+        self.core.config = config;
+        Status::Ok
+    }
+
+    pub fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
+        const F: &str = "fmi2SetInteger";
+        if let Some(s) = self.check_mode(F, SETTERS) {
+            return s;
+        }
+        let mut config = self.core.config.clone();
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            match &var.access {
+                Access::IntegerParameter { path, min, max } => {
+                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                        return refused;
+                    }
+                    if !(*min <= value as i64 && value as i64 <= *max) {
+                        return self.error(
+                            F,
+                            format!("{} = {value} is outside its range [{min}, {max}]", var.name),
+                        );
+                    }
+                    match Self::edit_config(&config, path, serde_json::json!(value)) {
+                        Ok(c) => config = c,
+                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                    }
+                }
+                Access::EnumParameter(e) => {
+                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                        return refused;
+                    }
+                    let ok = match e {
+                        EnumParameter::Arm => Arm::from_code(value).map(|a| config.arm = a),
+                        EnumParameter::DemandSource => {
+                            DemandSource::from_code(value).map(|d| config.demand_source = d)
+                        }
+                    };
+                    if ok.is_none() {
+                        let n = e.items().len();
+                        return self.error(
+                            F,
+                            format!(
+                                "{} = {value} is not an item of {} (1..={n})",
+                                var.name,
+                                e.type_name()
+                            ),
+                        );
+                    }
+                }
+                _ => {
+                    return self.error(
+                        F,
+                        format!("{} is not an Integer or Enumeration parameter", var.name),
+                    );
+                }
+            }
+        }
+        self.core.config = config;
+        Status::Ok
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
+        const F: &str = "fmi2SetBoolean";
+        if let Some(s) = self.check_mode(F, SETTERS) {
+            return s;
+        }
+        let mut config = self.core.config.clone();
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            let Access::BooleanParameter(b) = &var.access else {
+                return self.error(F, format!("{} is not a Boolean parameter", var.name));
+            };
+            if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                return refused;
+            }
+            match b {
+                BoolParameter::PowerTracking => config.power_tracking = value != 0,
+                BoolParameter::Key(path) => {
+                    match Self::edit_config(&config, path, serde_json::json!(value != 0)) {
+                        Ok(c) => config = c,
+                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                    }
+                }
+            }
+        }
+        self.core.config = config;
+        Status::Ok
+    }
+
+    pub fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
+        const F: &str = "fmi2GetReal";
+        if let Some(s) = self.check_mode(F, GETTERS) {
+            return s;
+        }
+        let published = self.unit.as_ref().map(|u| *u.output()).unwrap_or_default();
+        let mut json = None;
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            *slot = match &var.access {
+                Access::RealInput(i) => self.core.inputs[*i],
+                Access::RealOutput(get) => get(&published),
+                Access::RealParameter { path, .. } => {
+                    let json =
+                        json.get_or_insert_with(|| variables::config_json(&self.core.config));
+                    variables::lookup(json, path).as_f64().unwrap_or(f64::NAN)
+                }
+                _ => return self.error(F, format!("{} is not a Real variable", var.name)),
+            };
+        }
+        Status::Ok
+    }
+
+    pub fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
+        const F: &str = "fmi2GetInteger";
+        if let Some(s) = self.check_mode(F, GETTERS) {
+            return s;
+        }
+        let published = self.unit.as_ref().map(|u| *u.output()).unwrap_or_default();
+        let mut json = None;
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            *slot = match &var.access {
+                Access::IntegerOutput(get) => get(&published),
+                Access::EnumParameter(EnumParameter::Arm) => self.core.config.arm as i32,
+                Access::EnumParameter(EnumParameter::DemandSource) => {
+                    self.core.config.demand_source as i32
+                }
+                Access::IntegerParameter { path, .. } => {
+                    let json =
+                        json.get_or_insert_with(|| variables::config_json(&self.core.config));
+                    variables::lookup(json, path).as_i64().unwrap_or(0) as i32
+                }
+                _ => return self.error(F, format!("{} is not an Integer variable", var.name)),
+            };
+        }
+        Status::Ok
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
+        const F: &str = "fmi2GetBoolean";
+        if let Some(s) = self.check_mode(F, GETTERS) {
+            return s;
+        }
+        let json = variables::config_json(&self.core.config);
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let Some(var) = variables::by_vr(vr) else {
+                return self.error(F, format!("unknown value reference {vr}"));
+            };
+            *slot = match &var.access {
+                Access::BooleanParameter(BoolParameter::PowerTracking) => {
+                    self.core.config.power_tracking as i32
+                }
+                Access::BooleanParameter(BoolParameter::Key(path)) => {
+                    variables::lookup(&json, path).as_bool().unwrap_or(false) as i32
+                }
+                _ => return self.error(F, format!("{} is not a Boolean variable", var.name)),
+            };
+        }
+        Status::Ok
+    }
+
+    /// String variables: the controller has none.
+    pub fn no_string_variables(
+        &mut self,
+        function: &str,
+        allowed: &[State],
+        vrs: &[ValueReference],
+    ) -> Status {
+        if let Some(s) = self.check_mode(function, allowed) {
+            return s;
+        }
+        match vrs.first() {
+            None => Status::Ok,
+            Some(vr) => self.error(
+                function,
+                format!("unknown value reference {vr} (this FMU has no String variables)"),
+            ),
+        }
+    }
+
+    fn measurements(&self) -> DigitalInputs {
+        let u = &self.core.inputs;
+        DigitalInputs {
+            p_demand_kw: u[variables::P_DEMAND],
+            soc_b: u[variables::SOC_B],
+            v_sc: u[variables::V_SC],
+            i_cell: u[variables::I_CELL],
+            v_cell: u[variables::V_CELL],
+            v_b: u[variables::V_B],
+        }
+    }
+
+    pub fn do_step(&mut self, current: f64, h: f64) -> Status {
+        const F: &str = "fmi2DoStep";
+        if let Some(s) = self.check_mode(F, &[StepComplete]) {
+            return s;
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return self.error(
+                F,
+                format!("communicationStepSize {h} must be finite and > 0"),
+            );
+        }
+        let t = self.core.time;
+        if !current.is_finite() || (current - t).abs() > 1e-9 * t.abs().max(1.0) {
+            return self.error(
+                F,
+                format!("currentCommunicationPoint {current} does not match the FMU's time {t}"),
+            );
+        }
+        if !(current + h).is_finite() {
+            return self.error(
+                F,
+                format!(
+                    "a step of {h} s from t = {current} ends beyond the largest representable time"
+                ),
+            );
+        }
+        let inputs = self.measurements();
+        let Some(unit) = self.unit.as_mut() else {
+            return self.error(F, "no controller (internal state lost)");
+        };
+        let mut next = unit.next_sample();
+        if current > next + TOLERANCE {
+            return self.error(
+                F,
+                format!("t = {current} is past the controller's sample instant {next}, which no step reached"),
+            );
+        }
+        let mut message = None;
+        if current >= next - TOLERANCE {
+            // A sample instant: the inputs now are the measurements of this sample.
+            message = unit.decide(&inputs);
+            next = unit.next_sample();
+        }
+        let ts = unit.pending().sample_time;
+        let end = current + h;
+        if end > next + TOLERANCE {
+            let (t_sample, ts) = (next, ts);
+            return self.error(
+                F,
+                format!(
+                    "the step [{current}, {end}] crosses the controller's sample instant {t_sample} (T_s = {ts} s): \
+                     the communication step must divide the sample times (0.2 s and 1 s for the paper preset)"
+                ),
+            );
+        }
+        if end >= next - TOLERANCE {
+            unit.publish();
+        }
+        match message {
+            Some(m) => {
+                if !self.warned_invalid {
+                    self.logger.log(Category::Warning, &format!("{F}: {m}"));
+                    self.warned_invalid = true;
+                } else {
+                    self.event(format!("{F}: {m}"));
+                }
+            }
+            None => {
+                if self.warned_invalid && self.unit.as_ref().is_some_and(|u| u.pending().valid) {
+                    self.event(format!("{F}: inputs valid from t = {current} s"));
+                    self.warned_invalid = false;
+                }
+            }
+        }
+        self.core.time = end;
+        self.core.last_successful_time = end;
+        Status::Ok
+    }
+
+    /// A copy of everything for `fmi2GetFMUstate`.
+    pub fn snapshot(&self) -> Core {
+        let mut core = self.core.clone();
+        core.unit = self.unit.as_ref().map(|u| u.state());
+        core
+    }
+
+    /// `fmi2SetFMUstate` / deserialization: rebuild the controller if the configuration differs,
+    /// then restore its state. Refused (nothing changes) when the state does not fit.
+    pub fn restore(&mut self, core: &Core) -> Result<(), String> {
+        let unit = match &core.unit {
+            None => None,
+            Some(state) => {
+                let reuse = self
+                    .unit
+                    .as_ref()
+                    .is_some_and(|u| u.config() == &core.config);
+                let mut unit = if reuse {
+                    self.unit.take().expect("checked above")
+                } else {
+                    DigitalController::new(core.config.clone(), core.start_time)?
+                };
+                if let Err(e) = unit.restore(state) {
+                    if reuse {
+                        self.unit = Some(unit);
+                    }
+                    return Err(e);
+                }
+                Some(unit)
+            }
+        };
+        self.unit = unit;
+        self.core = core.clone();
+        Ok(())
+    }
+}

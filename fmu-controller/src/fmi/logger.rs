@@ -1,0 +1,112 @@
+//! Logging through the importer's `fmi2CallbackLogger`, with the categories of
+//! `fmi2SetDebugLogging`. The logger is variadic in C; we always call it with the format `"%s"`
+//! and the message as the one argument, so no `%` in a message is ever interpreted.
+
+use std::ffi::CString;
+
+use fmi2_sys::*;
+
+use super::model_description::LOG_CATEGORIES;
+
+/// Message categories (bit positions follow `LOG_CATEGORIES`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Category {
+    Events = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+}
+
+impl Category {
+    fn name(self) -> &'static str {
+        LOG_CATEGORIES[self as usize].0
+    }
+
+    fn status(self) -> fmi2Status {
+        match self {
+            Category::Events => fmi2Status_fmi2OK,
+            Category::Warning => fmi2Status_fmi2Warning,
+            Category::Discard => fmi2Status_fmi2Discard,
+            Category::Error => fmi2Status_fmi2Error,
+            Category::Fatal => fmi2Status_fmi2Fatal,
+        }
+    }
+}
+
+const ALL: u32 = (1 << 5) - 1;
+/// Problems are reported even with debug logging off, so that a refused call never goes silent.
+const ALWAYS: u32 = (1 << Category::Warning as u32)
+    | (1 << Category::Discard as u32)
+    | (1 << Category::Error as u32)
+    | (1 << Category::Fatal as u32);
+
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    enabled: u32,
+}
+
+impl Logger {
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        environment: fmi2ComponentEnvironment,
+        instance_name: CString,
+        logging_on: bool,
+    ) -> Self {
+        Self {
+            callback,
+            environment,
+            instance_name,
+            enabled: if logging_on { ALL } else { 0 },
+        }
+    }
+
+    /// `fmi2SetDebugLogging`: with no categories, switch all; otherwise the named ones. Returns the
+    /// unknown category names, if any.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Vec<String> {
+        let mut unknown = Vec::new();
+        let mut mask = 0;
+        if categories.is_empty() {
+            mask = ALL;
+        }
+        for c in categories {
+            match LOG_CATEGORIES.iter().position(|(name, _)| name == c) {
+                Some(5) => mask = ALL, // logAll
+                Some(i) => mask |= 1 << i,
+                None => unknown.push(c.clone()),
+            }
+        }
+        if on {
+            self.enabled |= mask;
+        } else {
+            self.enabled &= !mask;
+        }
+        unknown
+    }
+
+    pub fn log(&self, category: Category, message: &str) {
+        let bit = 1 << category as u32;
+        if (self.enabled | ALWAYS) & bit == 0 {
+            return;
+        }
+        let Some(callback) = self.callback else {
+            return;
+        };
+        let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        let category_name = CString::new(category.name()).unwrap_or_default();
+        // SAFETY: the importer gave us this callback at fmi2Instantiate; all strings are valid
+        // NUL-terminated C strings that outlive the call; the format consumes exactly one `%s`.
+        unsafe {
+            callback(
+                self.environment,
+                self.instance_name.as_ptr(),
+                category.status(),
+                category_name.as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            );
+        }
+    }
+}

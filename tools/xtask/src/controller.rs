@@ -1,0 +1,136 @@
+//! Tasks of the controller FMU and the system (kept apart from the plant's tasks in `main.rs`):
+//! - `model-description [--check]` also writes (or checks)
+//!   `modelDescription/HessController/modelDescription.xml` from the controller's variable table;
+//! - `package-controller-fmu [--out PATH]`: `target/fmu/HessController.fmu`;
+//! - `package-ssp [--out PATH]`: `target/fmu/HessSystem.ssp` (both FMUs under `resources/`,
+//!   `SystemStructure.ssd` generated from both variable tables; see `ssp.rs`).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const MODEL_IDENTIFIER: &str = "HessController";
+
+/// Output of `hess-controller-describe <what>` (built from the controller's variable table).
+pub fn describe(what: &str) -> Result<String, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "run",
+            "--release",
+            "--quiet",
+            "-p",
+            "fmu-controller",
+            "--bin",
+            "hess-controller-describe",
+            "--",
+            what,
+        ])
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "hess-controller-describe {what} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    String::from_utf8(out.stdout).map_err(|e| format!("hess-controller-describe {what}: {e}"))
+}
+
+use crate::root;
+
+fn committed_path() -> PathBuf {
+    root().join("modelDescription/HessController/modelDescription.xml")
+}
+
+pub fn model_description(check: bool) -> Result<(), String> {
+    let path = committed_path();
+    let fresh = describe("model-description")?;
+    if check {
+        let committed =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        if committed != fresh {
+            return Err(format!(
+                "{} is stale: run `cargo xtask model-description`",
+                path.display()
+            ));
+        }
+        println!("{} is up to date", path.display());
+    } else {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        std::fs::write(&path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+pub fn write_zip(out: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default());
+    for (name, bytes) in entries {
+        zip.start_file(name.as_str(), options)
+            .map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes)
+            .map_err(|e| format!("zip {name}: {e}"))?;
+    }
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(())
+}
+
+pub fn package_controller_fmu(out: &Path) -> Result<(), String> {
+    model_description(true)?;
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args(["build", "--release", "-p", "fmu-controller", "--lib"])
+        .current_dir(root())
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err("cargo build of fmu-controller failed".into());
+    }
+    let target = std::env::var("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| root().join("target"));
+    let so = target.join("release/libhess_controller.so");
+    let binary = std::fs::read(&so).map_err(|e| format!("{}: {e}", so.display()))?;
+    write_zip(
+        out,
+        &[
+            (
+                "modelDescription.xml".into(),
+                describe("model-description")?.into_bytes(),
+            ),
+            (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary),
+            (
+                "documentation/index.html".into(),
+                describe("documentation")?.into_bytes(),
+            ),
+        ],
+    )?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `package-controller-fmu [--out PATH]` | `package-ssp [--out PATH]`.
+pub fn run(task: &str, args: &[String]) -> Result<(), String> {
+    let out = |default: &str| {
+        args.iter()
+            .position(|a| a == "--out")
+            .and_then(|i| args.get(i + 1))
+            .map(PathBuf::from)
+            .unwrap_or_else(|| root().join(default))
+    };
+    match task {
+        "package-controller-fmu" => package_controller_fmu(&out("target/fmu/HessController.fmu")),
+        _ => crate::ssp::package_ssp(&out("target/fmu/HessSystem.ssp")),
+    }
+}
