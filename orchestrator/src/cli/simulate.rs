@@ -8,7 +8,7 @@ use crate::fmi::simulate::{SimulationOptions, simulate_file};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The FMU file (.fmu)
+    /// The FMU file (.fmu), or an SSP system (.ssp: run with fmpy's SSP master semantics)
     pub fmu: PathBuf,
     /// CSV input table: first column time, then one column per input variable
     #[arg(long)]
@@ -22,6 +22,9 @@ pub struct Args {
     /// Communication/output interval (default: DefaultExperiment stepSize, else fmpy's rule)
     #[arg(long)]
     pub output_interval: Option<f64>,
+    /// Communication step of an .ssp system (default: stop time / 100, as fmpy's simulate_ssp)
+    #[arg(long)]
+    pub step_size: Option<f64>,
     /// Start value NAME=VALUE (repeatable)
     #[arg(long = "start", value_name = "NAME=VALUE")]
     pub start: Vec<String>,
@@ -31,6 +34,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<(), String> {
+    if crate::fmi::ssp::is_ssp(&args.fmu) {
+        return run_ssp(args);
+    }
     let start_values = args
         .start
         .iter()
@@ -73,4 +79,24 @@ pub fn run(args: &Args) -> Result<(), String> {
         )),
         None => Ok(()),
     }
+}
+
+/// `hess simulate SYSTEM.ssp --stop-time T --step-size H [--output out.csv]`.
+fn run_ssp(args: &Args) -> Result<(), String> {
+    use crate::fmi::ssp;
+    if args.input.is_some() || !args.start.is_empty() || args.output_interval.is_some() {
+        return Err(
+            "an .ssp system takes --start-time, --stop-time, --step-size and --output only".into(),
+        );
+    }
+    let (start, stop, step) = ssp::defaults(args.start_time, args.stop_time, args.step_size);
+    let result = ssp::simulate_ssp(&args.fmu, start, stop, step).map_err(|e| e.to_string())?;
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| ssp::default_output(&args.fmu));
+    result
+        .write_csv(&output)
+        .map_err(|e| format!("{}: {e}", output.display()))?;
+    Ok(())
 }

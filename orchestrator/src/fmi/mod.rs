@@ -10,6 +10,7 @@
 //! | [`input`] | input table (CSV) with fmpy's interpolation rules |
 //! | [`simulate`] | `hess simulate`: fmpy's co-simulation loop, sample for sample |
 //! | [`csv_format`] | result CSV in fmpy's format (Python float repr) |
+//! | [`ssp`] | `hess simulate SYSTEM.ssp`: fmpy's SSP master for connected FMUs, step for step |
 //!
 //! Closed-loop use: [`Fmu::open`] → [`Fmu::instantiate`] → `setup_experiment` /
 //! `enter_initialization_mode` / `exit_initialization_mode` → per step `set_real(&input_vrs, ..)`,
@@ -41,6 +42,7 @@ pub mod library;
 pub mod logger;
 pub mod model_description;
 pub mod simulate;
+pub mod ssp;
 pub mod status;
 
 pub use fmu::{Fmu, FmuError};

@@ -1,0 +1,43 @@
+//! `HessSystem.ssp` run by `hess simulate`'s SSP master and by fmpy's own
+//! (`fmpy.ssp.simulation.simulate_ssp`, which also validates `SystemStructure.ssd` against the
+//! SSP 1.0 schema): every column compared (`tools/ssp_compare.py`, ≤ 1e-9 relative; the run so
+//! far is bit-identical). The run covers the SIC switch from MPC+ 0.5 Hz (T_s = 0.2 s) to MPC+
+//! 0.05 Hz (T_s = 1 s) at the end of the first drive cycle (1089 s).
+
+use std::process::Command;
+
+use orchestrator::fmi::ssp::simulate_ssp;
+
+fn compare(stop: f64, step: f64) {
+    let ssp = e2e::system_ssp();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let csv = dir.path().join("hess.csv");
+    let result = simulate_ssp(&ssp, 0.0, stop, step).expect("hess simulate HessSystem.ssp");
+    assert_eq!(result.rows.len(), (stop / step).round() as usize);
+    result.write_csv(&csv).expect("write csv");
+    let out = Command::new(e2e::python())
+        .arg(e2e::workspace_root().join("tools/ssp_compare.py"))
+        .arg(&ssp)
+        .arg(&csv)
+        .arg(stop.to_string())
+        .arg(step.to_string())
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "ssp_compare.py failed:\n{stdout}\n{stderr}"
+    );
+}
+
+#[test]
+fn hess_and_fmpy_agree_on_every_column_across_the_sic_switch() {
+    compare(1200.0, 0.2);
+}
+
+#[test]
+fn hess_and_fmpy_agree_with_a_step_smaller_than_the_sample_time() {
+    compare(30.0, 0.05);
+}
