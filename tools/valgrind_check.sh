@@ -2,7 +2,10 @@
 # Memory checks under valgrind memcheck (run by tools/test.sh after the FMU is packaged):
 #  1. 1 000 instantiate/step/free cycles of the plant FMU through the importer
 #     (orchestrator/examples/leak_cycles.rs): no definite or indirect leak, no memory error;
-#  2. the FMU-state deserialization fuzz test (tests/tests/fuzz_fmu_state.rs), whose buffers are
+#  2. 1 000 instantiate/step/free cycles of the controller FMU, all five arms in turn
+#     (orchestrator/examples/controller_leak_cycles.rs; HESS_CONTROLLER_FMU or
+#     target/fmu/HessController.fmu);
+#  3. the FMU-state deserialization fuzz test (tests/tests/fuzz_fmu_state.rs), whose buffers are
 #     exact-size heap allocations: no read out of bounds, no leak.
 # Needs valgrind (tools/setup.sh installs it) and the packaged FMU (HESS_FMU or
 # target/fmu/HessPlant.fmu). Fails with a message if either is missing.
@@ -17,6 +20,11 @@ fi
 FMU="${HESS_FMU:-$PWD/target/fmu/HessPlant.fmu}"
 if [ ! -f "$FMU" ]; then
   echo "valgrind_check: $FMU is missing; run \`cargo xtask package-fmu\` or set HESS_FMU" >&2
+  exit 1
+fi
+CONTROLLER_FMU="${HESS_CONTROLLER_FMU:-$PWD/target/fmu/HessController.fmu}"
+if [ ! -f "$CONTROLLER_FMU" ]; then
+  echo "valgrind_check: $CONTROLLER_FMU is missing; run \`cargo xtask package-controller-fmu\` or set HESS_CONTROLLER_FMU" >&2
   exit 1
 fi
 TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
@@ -44,6 +52,10 @@ run() {
 cargo build --release -q -p orchestrator --example leak_cycles
 run leak_cycles "$TARGET/release/examples/leak_cycles" "$FMU" 1000
 grep -h "cycles done" "$LOGS/leak_cycles.out" | sed 's/^/    /'
+
+cargo build --release -q -p orchestrator --example controller_leak_cycles
+run controller_leak_cycles "$TARGET/release/examples/controller_leak_cycles" "$CONTROLLER_FMU" 1000
+grep -h "cycles done" "$LOGS/controller_leak_cycles.out" | sed 's/^/    /'
 
 FUZZ_EXE=$(cargo test --release -q -p e2e --test fuzz_fmu_state --no-run --message-format=json 2>/dev/null \
   | python3 -c 'import json,sys
