@@ -8,7 +8,7 @@ use clap::Args as ClapArgs;
 
 use crate::report::reproduce::{Summary, write_report};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
-use crate::runner::experiment::{arm_specs, run_arms, write_arm};
+use crate::runner::experiment::{Timing, arm_specs, run_arms_timed, write_arm};
 
 #[derive(ClapArgs, Debug)]
 pub struct RunArgs {
@@ -27,6 +27,11 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Timing convention: `loop` (the command decided at t_k applies from t_k) or `fmu` (the
+    /// controller FMU's: one-sample delay; agrees sample for sample with HessSystem.ssp). The
+    /// `mpc-minus-0.2s` arm runs as MPC- with its own T_s and lambda1 under both.
+    #[arg(long, value_enum, default_value = "loop")]
+    pub timing: Timing,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -54,7 +59,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         print!("{}", toml::to_string(&cfg).map_err(|e| e.to_string())?);
         return Ok(());
     }
-    experiment(cfg, &args.out, args.quiet).map(|_| ())
+    experiment_timed(cfg, &args.out, args.quiet, args.timing).map(|_| ())
 }
 
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
@@ -72,6 +77,16 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
 /// results written; the error is returned after everything is on disk.
 pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, String> {
+    experiment_timed(cfg, out, quiet, Timing::Loop)
+}
+
+/// [`experiment`] with a choice of timing convention.
+pub fn experiment_timed(
+    cfg: RunConfig,
+    out: &Path,
+    quiet: bool,
+    timing: Timing,
+) -> Result<Summary, String> {
     if !cfg.plant.fmu.is_file() {
         return Err(format!(
             "plant FMU {} not found: build it with `cargo xtask package-fmu` (or pass --fmu)",
@@ -87,7 +102,7 @@ pub fn experiment(cfg: RunConfig, out: &Path, quiet: bool) -> Result<Summary, St
     )
     .map_err(|e| format!("{}: {e}", config_path.display()))?;
     let started = Instant::now();
-    let results = run_arms(&specs, quiet);
+    let results = run_arms_timed(&specs, quiet, timing);
     for (spec, r) in specs.iter().zip(&results) {
         write_arm(out, spec, r)?;
     }

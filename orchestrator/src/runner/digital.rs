@@ -510,6 +510,19 @@ impl DigitalController {
         &self.state.published
     }
 
+    /// The estimator's estimates now (after the last decided sample); `None` without estimator.
+    pub fn estimates(&self) -> Option<Estimates> {
+        self.state.estimator.estimates()
+    }
+
+    /// When each sequential step started and converged (SIC arm only).
+    pub fn step_times(&self) -> Option<crate::estimation::sequencer::StepTimes> {
+        match &self.state.estimator {
+            EstimatorState::Sequential(e) => Some(e.step_times()),
+            _ => None,
+        }
+    }
+
     /// The command decided at the last sample, published at the next.
     pub fn pending(&self) -> &DigitalOutput {
         &self.state.pending

@@ -120,8 +120,24 @@ fn minus_like(
     }
 }
 
+/// Which timing convention the arms run with (`hess run --timing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Timing {
+    /// The closed loop of `closed_loop.rs`: the command decided at t_k is applied from t_k.
+    #[default]
+    Loop,
+    /// The controller FMU's convention (`fmu_timing.rs`): one-sample delay, measurements before
+    /// the switch; agrees sample for sample with `HessSystem.ssp`.
+    Fmu,
+}
+
 /// Run every arm (in parallel, with progress bars unless `quiet`).
 pub fn run_arms(specs: &[ArmSpec], quiet: bool) -> Vec<ArmResult> {
+    run_arms_timed(specs, quiet, Timing::Loop)
+}
+
+/// [`run_arms`] with a choice of timing convention.
+pub fn run_arms_timed(specs: &[ArmSpec], quiet: bool, timing: Timing) -> Vec<ArmResult> {
     let multi = MultiProgress::new();
     if quiet {
         multi.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -144,7 +160,10 @@ pub fn run_arms(specs: &[ArmSpec], quiet: bool) -> Vec<ArmResult> {
         .par_iter()
         .zip(bars.par_iter())
         .map(|(spec, bar)| {
-            let r = run_arm(spec, |t| bar.set_position(t as u64));
+            let r = match timing {
+                Timing::Loop => run_arm(spec, |t| bar.set_position(t as u64)),
+                Timing::Fmu => super::fmu_timing::run_arm(spec, |t| bar.set_position(t as u64)),
+            };
             bar.finish();
             r
         })

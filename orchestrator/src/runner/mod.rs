@@ -5,6 +5,7 @@ pub mod closed_loop;
 pub mod config;
 pub mod digital;
 pub mod experiment;
+pub mod fmu_timing;
 pub mod plant;
 pub mod tracking;
 
