@@ -62,3 +62,29 @@ fn fmpy_simulates_it_with_a_command_one_sample_after_the_measurements() {
         }
     }
 }
+
+/// The README's example: the controller FMU driven by hand-written fmpy code against a plant FMU.
+#[test]
+fn the_readme_script_couples_the_controller_to_a_plant_in_fmpy() {
+    let out = Command::new(e2e::python())
+        .arg(e2e::workspace_root().join("tools/controller_with_fmpy.py"))
+        .arg(e2e::controller_fmu())
+        .arg(e2e::plant_fmu())
+        .arg("20")
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let end = stdout
+        .lines()
+        .find(|l| l.starts_with("end: SoC battery"))
+        .expect("final line");
+    // 20 s of the cycle under the SIC arm: the battery has delivered something, R_s is estimated.
+    assert!(end.contains("(step 1)"), "{end}");
+    assert!(!end.contains("SoC battery 0.8000"), "{end}");
+}
