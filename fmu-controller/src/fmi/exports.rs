@@ -7,32 +7,15 @@
 //! with `fmi2Error` instead of being dereferenced (this is the one piece of global state).
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use std::collections::HashSet;
-use std::ffi::{CStr, CString, c_char};
+use std::ffi::{CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::{LazyLock, Mutex};
 
+use fmi2_slave::ffi::{c_str, registry, slice, slice_mut, to_c};
+use fmi2_slave::logger::{Category, Logger};
 use fmi2_sys::*;
 
 use super::instance::{Core, GETTERS, Instance, SETTERS, STATE_FUNCTIONS, State, Status};
-use super::logger::{Category, Logger};
 use super::{snapshot, variables};
-
-static INSTANCES: LazyLock<Mutex<HashSet<usize>>> = LazyLock::new(|| Mutex::new(HashSet::new()));
-
-fn registry() -> std::sync::MutexGuard<'static, HashSet<usize>> {
-    INSTANCES
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-fn to_c(s: Status) -> fmi2Status {
-    match s {
-        Status::Ok => fmi2Status_fmi2OK,
-        Status::Discard => fmi2Status_fmi2Discard,
-        Status::Error => fmi2Status_fmi2Error,
-    }
-}
 
 /// Run `f` on the instance behind `c`, refusing unknown pointers and catching panics.
 fn with_instance(c: fmi2Component, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
@@ -54,40 +37,8 @@ fn with_instance(c: fmi2Component, f: impl FnOnce(&mut Instance) -> Status) -> f
     }
 }
 
-/// A slice from an FMI array argument; `None` when a non-empty array is NULL.
-unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if ptr.is_null() {
-        None
-    } else {
-        // SAFETY: the importer promises `n` valid elements behind a non-NULL pointer.
-        Some(unsafe { std::slice::from_raw_parts(ptr, n) })
-    }
-}
-
-unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if ptr.is_null() {
-        None
-    } else {
-        // SAFETY: as for `slice`, and the importer owns no other reference during the call.
-        Some(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
-    }
-}
-
 fn null_argument(instance: &mut Instance, function: &str, name: &str) -> Status {
     instance.error(function, format!("argument {name} is NULL"))
-}
-
-unsafe fn c_str(s: fmi2String) -> Option<String> {
-    if s.is_null() {
-        None
-    } else {
-        // SAFETY: a non-NULL fmi2String is a NUL-terminated C string by the standard.
-        Some(unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
-    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -13,11 +13,11 @@ use orchestrator::runner::digital::{
     Arm, DemandSource, DigitalConfig, DigitalController, DigitalInputs, DigitalState,
 };
 
-use super::logger::{Category, Logger};
 use super::variables::{self, Access, BoolParameter, EnumParameter, N_INPUTS, ValueReference};
+use fmi2_slave::logger::{Category, Logger};
 
-pub use super::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
 use State::*;
+pub use fmi2_slave::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -4,50 +4,11 @@
 
 use crate::physics::{Plant, PlantParams};
 
-use super::logger::{Category, Logger};
 use super::variables::{self, Access, N_INPUTS, ValueReference};
-
-/// Result of an FMI call, mirroring `fmi2Status`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status {
-    Ok,
-    Discard,
-    Error,
-}
-
-/// States of the FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum State {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    StepFailed,
-    Terminated,
-    Error,
-    Fatal,
-}
+use fmi2_slave::logger::{Category, Logger};
 
 use State::*;
-
-/// States in which the FMU-state and getter functions are allowed (the table's column set for
-/// `fmi2GetFMUstate` etc. and for `fmi2GetReal`, which excludes `Instantiated`).
-pub const STATE_FUNCTIONS: &[State] = &[
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    StepFailed,
-    Terminated,
-    Error,
-];
-pub const GETTERS: &[State] = &[
-    InitializationMode,
-    StepComplete,
-    StepFailed,
-    Terminated,
-    Error,
-];
-pub const SETTERS: &[State] = &[Instantiated, InitializationMode, StepComplete];
-pub const RESET_OR_FREE: &[State] = STATE_FUNCTIONS;
+pub use fmi2_slave::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,12 +6,13 @@
 //! | `model_description.rs` | `modelDescription.xml`, generated from the table |
 //! | `instance.rs` | the state machine and the calls, in Rust types |
 //! | `exports.rs` | the `extern "C"` functions (pointer checks, panic barrier) |
-//! | `logger.rs` | the importer's logger callback and the log categories |
 //! | `snapshot.rs` | the serialized FMU state (versioned byte layout) |
+//!
+//! The generic parts (states and the calls each allows, the logger, the instance registry and
+//! the pointer helpers) live once in the shared `fmi2-slave` crate, used by both FMUs.
 
 pub mod exports;
 mod instance;
-mod logger;
 pub mod model_description;
 mod snapshot;
 pub mod variables;

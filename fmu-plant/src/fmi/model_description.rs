@@ -179,3 +179,12 @@ pub fn model_description_xml() -> String {
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     x
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn log_categories_are_the_loggers() {
+        let names: Vec<&str> = super::LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, fmi2_slave::logger::CATEGORY_NAMES);
+    }
+}

@@ -1,5 +1,5 @@
 //! FMI 2.0 Co-Simulation states and statuses, and which calls each state allows (FMI 2.0.4,
-//! section 4.2.4). The same table as the plant's (`fmu-plant/src/fmi/instance.rs`).
+//! section 4.2.4).
 
 /// Result of an FMI call, mirroring `fmi2Status`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

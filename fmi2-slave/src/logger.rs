@@ -6,7 +6,16 @@ use std::ffi::CString;
 
 use fmi2_sys::*;
 
-use super::model_description::LOG_CATEGORIES;
+/// Names of the log categories, in the order of [`Category`] (then `logAll`). Each FMU declares
+/// them in its modelDescription with its own descriptions.
+pub const CATEGORY_NAMES: [&str; 6] = [
+    "logEvents",
+    "logStatusWarning",
+    "logStatusDiscard",
+    "logStatusError",
+    "logStatusFatal",
+    "logAll",
+];
 
 /// Message categories (bit positions follow `LOG_CATEGORIES`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,7 +29,7 @@ pub enum Category {
 
 impl Category {
     fn name(self) -> &'static str {
-        LOG_CATEGORIES[self as usize].0
+        CATEGORY_NAMES[self as usize]
     }
 
     fn status(self) -> fmi2Status {
@@ -72,7 +81,7 @@ impl Logger {
             mask = ALL;
         }
         for c in categories {
-            match LOG_CATEGORIES.iter().position(|(name, _)| name == c) {
+            match CATEGORY_NAMES.iter().position(|name| name == c) {
                 Some(5) => mask = ALL, // logAll
                 Some(i) => mask |= 1 << i,
                 None => unknown.push(c.clone()),
