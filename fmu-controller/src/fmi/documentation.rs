@@ -62,7 +62,9 @@ pub fn documentation_html() -> String {
          estimator is not updated.</p>\n\
          <p><b>Parameters.</b> <code>arm</code>, <code>demand_source</code>, <code>power_tracking</code> and\n\
          every numeric or Boolean key of the <code>hess run</code> configuration's controller, estimator\n\
-         and vehicle sections (defaults: the paper preset). Each has a declared range that fmi2SetReal /\n\
+         and vehicle sections (defaults: the paper preset, except\n\
+         <code>estimator.model.current_held_before = true</code>: the inputs at t<sub>k</sub> were produced by the\n\
+         current of the interval that ends there, and the estimators propagate with it). Each has a declared range that fmi2SetReal /\n\
          fmi2SetInteger enforce (fmi2Error naming the key); the whole configuration is checked again at\n\
          fmi2ExitInitializationMode (cross-key rules, e.g. i_ex_min &le; i_ex_max).</p>\n\
          <table border=\"1\" cellspacing=\"0\" cellpadding=\"3\">\n\

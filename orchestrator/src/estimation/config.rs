@@ -41,6 +41,13 @@ pub struct ModelConfig {
     /// sensor. The measurement-noise variance of every filter is derived from it (times the white-
     /// noise gain of the high-pass for the filtered voltage).
     pub v_noise_std_v: f64,
+    /// Which interval a measurement's current was held over. `false` (the closed loop's
+    /// convention): the one that starts at the measurement, so the filters propagate over
+    /// `[t_{k-1}, t_k)` with the previous measurement's current. `true` (the controller FMU's:
+    /// a master exchanges values after its steps, so the voltage at `t_k` is the one produced by
+    /// the current of the interval just ended): the one that ends at it, so they propagate with
+    /// this measurement's current.
+    pub current_held_before: bool,
 }
 
 impl Default for ModelConfig {
@@ -49,6 +56,7 @@ impl Default for ModelConfig {
             ocv: OcvModel::default(),
             eta: 0.98,
             v_noise_std_v: 0.001,
+            current_held_before: false,
         }
     }
 }

@@ -55,6 +55,8 @@ pub struct DualEkf {
     /// `dx/dθ`.
     sens: V2,
     i_prev: f64,
+    /// `ModelConfig::current_held_before`.
+    held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
     excited: bool,
@@ -89,6 +91,7 @@ impl DualEkf {
             p_theta: s.inv_q_std0_per_ah.powi(2),
             sens: V2::zeros(),
             i_prev: 0.0,
+            held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
             excited: false,
@@ -130,8 +133,14 @@ impl DualEkf {
         let mut next = *self;
         let (mut x, mut p, mut sens, mut p_theta) = (self.x, self.p, self.sens, self.p_theta);
         if let Some(dt) = dt {
-            next.excited = next.gate.push(self.i_prev, dt);
-            let u = self.i_prev;
+            // The current held over [t_prev, t].
+            let held = if self.held_before {
+                m.i_cell
+            } else {
+                self.i_prev
+            };
+            next.excited = next.gate.push(held, dt);
+            let u = held;
             let e = (-dt / self.rc.tau).exp();
             let dz_dtheta = -self.eta * dt * u / 3600.0;
             x = V2::new(

@@ -65,6 +65,8 @@ pub struct RcEkf {
     charge: f64,
     /// Current of the previous sample (A), held over the step since.
     i_prev: f64,
+    /// `ModelConfig::current_held_before`.
+    held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
     excited: bool,
@@ -107,6 +109,7 @@ impl RcEkf {
             p,
             charge: 0.0,
             i_prev: 0.0,
+            held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
             excited: false,
@@ -156,7 +159,13 @@ impl RcEkf {
             return Ok(());
         };
         let mut next = *self;
-        next.charge += self.i_prev * dt;
+        // The current held over [t_prev, t].
+        let held = if self.held_before {
+            m.i_cell
+        } else {
+            self.i_prev
+        };
+        next.charge += held * dt;
         let i_f = next.hp_i.filter(m.i_cell, dt)?;
         let v_f = next.hp_v.filter(m.v_cell, dt)?;
         let c_f = next.hp_c.filter(next.charge, dt)?;
@@ -165,7 +174,7 @@ impl RcEkf {
 
         // Time update with the previous (unfiltered) current, held over the step.
         let (v_c, w, r_t, tau, g) = (self.x[VC], self.x[W], self.x[RT], self.x[TAU], self.x[G]);
-        let u = self.i_prev;
+        let u = held;
         let e = (-dt / tau).exp();
         let (b0, a) = HighPass::coefficients(self.cfg.cutoff_hz, dt)?;
         let v_c_next = e * v_c + r_t * (1.0 - e) * u;

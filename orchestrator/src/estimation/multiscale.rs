@@ -76,6 +76,8 @@ pub struct MultiScaleEkf {
     micro_count: usize,
     macro_dt: f64,
     i_prev: f64,
+    /// `ModelConfig::current_held_before`.
+    held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
     excited: bool,
@@ -117,6 +119,7 @@ impl MultiScaleEkf {
             micro_count: 0,
             macro_dt: 0.0,
             i_prev: 0.0,
+            held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
             excited: false,
@@ -179,8 +182,14 @@ impl Estimator for MultiScaleEkf {
             self.theta[IQ],
         ];
         if let Some(dt) = dt {
-            excited = gate.push(self.i_prev, dt);
-            let u = self.i_prev;
+            // The current held over [t_prev, t].
+            let held = if self.held_before {
+                m.i_cell
+            } else {
+                self.i_prev
+            };
+            excited = gate.push(held, dt);
+            let u = held;
             let e = (-dt / tau).exp();
             let dz_dq = -self.eta * dt * u / 3600.0;
             let v_c = x[1];

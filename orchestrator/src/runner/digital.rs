@@ -106,7 +106,9 @@ impl DemandSource {
     }
 }
 
-/// Everything the unit is configured with (the paper preset by default).
+/// Everything the unit is configured with: by default the paper preset, with the estimators told
+/// that each measurement's current is the one held over the interval that ends at it
+/// (`estimator.model.current_held_before`, the unit's timing).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DigitalConfig {
     pub arm: Arm,
@@ -121,7 +123,10 @@ impl Default for DigitalConfig {
     fn default() -> Self {
         let paper = RunConfig::from_toml("paper.toml", PAPER_PRESET)
             .expect("the built-in paper preset is valid");
-        Self::from_run_config(&paper, Arm::Sic)
+        let mut cfg = Self::from_run_config(&paper, Arm::Sic);
+        // The unit's measurements are taken before its command changes (module docs).
+        cfg.estimator.model.current_held_before = true;
+        cfg
     }
 }
 

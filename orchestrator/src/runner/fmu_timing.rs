@@ -76,6 +76,8 @@ pub fn digital_config(spec: &ArmSpec) -> Result<DigitalConfig, String> {
     cfg.power_tracking = spec.power_tracking;
     cfg.controller.r_s_cell_to_pack = spec.r_s_cell_to_pack;
     cfg.estimator = spec.estimator_config.clone();
+    // The measurements are taken before the command changes (as in the system).
+    cfg.estimator.model.current_held_before = true;
     Ok(cfg)
 }
 
