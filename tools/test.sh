@@ -14,12 +14,18 @@ step "format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "plant FMU: model description up to date, package (portable; native too, to compare)"
+step "plant and controller FMUs: model descriptions up to date, package (portable; native too, to compare)"
 cargo xtask model-description --check
 cargo xtask package-fmu
 cargo xtask package-fmu --native --out-dir target/fmu/native
 export HESS_FMU="$PWD/target/fmu/HessPlant.fmu"
 export HESS_FMU_NATIVE="$PWD/target/fmu/native/HessPlant.fmu"
+
+step "controller FMU and system: package (HessController.fmu, HessSystem.ssp)"
+cargo xtask package-controller-fmu
+cargo xtask package-ssp
+export HESS_CONTROLLER_FMU="$PWD/target/fmu/HessController.fmu"
+export HESS_SSP="$PWD/target/fmu/HessSystem.ssp"
 
 step "unit, integration and end-to-end tests (fmpy cross-checks included)"
 cargo test --workspace --release

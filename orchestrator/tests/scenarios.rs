@@ -18,6 +18,7 @@ use orchestrator::scenario::DriveCycle;
 const QUIET: Options = Options {
     quiet: true,
     preflight: true,
+    timing: orchestrator::runner::experiment::Timing::Loop,
 };
 
 fn config(preset: &str, text: &str, cycle: &str, cycles: usize) -> RunConfig {

@@ -8,7 +8,7 @@ use clap::Args as ClapArgs;
 
 use crate::report::reproduce::{Summary, write_report};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
-use crate::runner::experiment::{arm_specs, run_arms, write_arm};
+use crate::runner::experiment::{Timing, arm_specs, run_arms_timed, write_arm};
 use crate::runner::plant::effective_parameters;
 use crate::runner::preflight;
 
@@ -33,6 +33,11 @@ pub struct RunArgs {
     /// arm then stops where the FMU refuses the step).
     #[arg(long)]
     pub no_preflight: bool,
+    /// Timing convention: `loop` (the command decided at t_k applies from t_k) or `fmu` (the
+    /// controller FMU's: one-sample delay; agrees sample for sample with HessSystem.ssp). The
+    /// `mpc-minus-0.2s` arm runs as MPC- with its own T_s and lambda1 under both.
+    #[arg(long, value_enum, default_value = "loop")]
+    pub timing: Timing,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -64,13 +69,23 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         print!("{}", cfg.to_toml_with_notes()?);
         return Ok(());
     }
-    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+    experiment(
+        cfg,
+        &args.out,
+        Options {
+            quiet: args.quiet,
+            preflight: !args.no_preflight,
+            timing: args.timing,
+        },
+    )
+    .map(|_| ())
 }
 
 fn options(quiet: bool, no_preflight: bool) -> Options {
     Options {
         quiet,
         preflight: !no_preflight,
+        timing: Timing::Loop,
     }
 }
 
@@ -119,11 +134,14 @@ pub struct Options {
     pub quiet: bool,
     /// Refuse, before any arm runs, a configuration the pre-flight check rejects.
     pub preflight: bool,
+    /// Timing convention of the loop (the controller FMU's, or the in-process loop's).
+    pub timing: Timing,
 }
 
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
 /// results written; the error is returned after everything is on disk.
 pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, String> {
+    let timing = opts.timing;
     if !cfg.plant.fmu.is_file() {
         return Err(format!(
             "plant FMU {} not found: build it with `cargo xtask package-fmu` (or pass --fmu)",
@@ -148,7 +166,7 @@ pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, 
     std::fs::write(&config_path, cfg.to_toml_with_notes()?)
         .map_err(|e| format!("{}: {e}", config_path.display()))?;
     let started = Instant::now();
-    let results = run_arms(&specs, quiet);
+    let results = run_arms_timed(&specs, quiet, timing);
     for (spec, r) in specs.iter().zip(&results) {
         write_arm(out, spec, r)?;
     }

@@ -42,7 +42,7 @@ type M = SMatrix<f64, N, N>;
 const RS: usize = 0;
 const G: usize = N - 1;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RsKf {
     hp_i: HighPass,
     hp_v: HighPass,

@@ -7,6 +7,11 @@
 //!   build (`cargo zigbuild`, glibc [`GLIBC_BASELINE`] baseline); its debug info is split off to
 //!   `<modelIdentifier>.so.debug` beside the FMU. `--native` packages the host-glibc build instead
 //!   (for developers; such an FMU may not load on older distributions).
+//! - the controller FMU and the system: see `controller.rs` (`package-controller-fmu`,
+//!   `package-ssp`; `model-description` covers both FMUs).
+
+mod controller;
+mod ssp;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -55,7 +60,7 @@ enum Build {
     Native,
 }
 
-fn root() -> PathBuf {
+pub(crate) fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
         .canonicalize()
@@ -272,6 +277,41 @@ fn build(cargo: &str, build: Build) -> Result<PathBuf, String> {
     })
 }
 
+/// The portable (glibc baseline), stripped binary of one cdylib crate outside [`FMUS`] (the
+/// controller FMU), its debug info split off to `debug`.
+pub(crate) fn portable_binary(
+    package: &str,
+    lib_name: &str,
+    debug: &Path,
+) -> Result<Vec<u8>, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let target = format!("{TARGET}.{GLIBC_BASELINE}");
+    run(
+        Command::new(cargo_zigbuild()?)
+            .args([
+                "zigbuild",
+                "--release",
+                "--lib",
+                "--target",
+                &target,
+                "-p",
+                package,
+            ])
+            .env("CARGO", &cargo)
+            .env("CARGO_ZIGBUILD_ZIG_PATH", zig()?)
+            .current_dir(root()),
+        &format!("cargo zigbuild of {package}"),
+    )?;
+    let built = target_dir()
+        .join(TARGET)
+        .join("release")
+        .join(format!("lib{lib_name}.so"));
+    if let Some(dir) = debug.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    strip(&built, debug, &debug.with_extension("stripped"))
+}
+
 /// Splits the debug info of `built` off to `debug` and returns the stripped binary, which names
 /// the debug file in a `.gnu_debuglink` section so that gdb finds it when it sits beside the .so.
 fn strip(built: &Path, debug: &Path, scratch: &Path) -> Result<Vec<u8>, String> {
@@ -314,6 +354,12 @@ fn write_fmu(out: &Path, entries: Vec<(String, Vec<u8>)>) -> Result<(), String> 
 }
 
 /// Packages every FMU of [`FMUS`]: into `out_dir`, or to `out` (only with a single FMU).
+/// The plant FMU, portable, at `out` (for the SSP package).
+pub(crate) fn package_plant_fmu(out: &Path) -> Result<(), String> {
+    let dir = out.parent().unwrap_or(Path::new("."));
+    package_fmus(Build::Portable, dir, Some(out))
+}
+
 fn package_fmus(build_kind: Build, out_dir: &Path, out: Option<&Path>) -> Result<(), String> {
     if out.is_some() && FMUS.len() != 1 {
         return Err("--out names one FMU, but several are packaged: use --out-dir".into());
@@ -379,9 +425,14 @@ fn main() -> ExitCode {
             .map(PathBuf::from)
     };
     let usage = "usage: cargo xtask model-description [--check] | \
-                 package-fmu [--native] [--out-dir DIR | --out PATH]";
+                 package-fmu [--native] [--out-dir DIR | --out PATH] | \
+                 package-controller-fmu [--out PATH] | package-ssp [--out PATH]";
     let result = match args.first().map(String::as_str) {
-        Some("model-description") => model_description(args.iter().any(|a| a == "--check")),
+        Some("model-description") => {
+            let check = args.iter().any(|a| a == "--check");
+            model_description(check).and_then(|()| controller::model_description(check))
+        }
+        Some(task @ ("package-controller-fmu" | "package-ssp")) => controller::run(task, &args),
         Some("package-fmu") => {
             // Every argument is a known flag or the value after --out-dir / --out.
             let unknown = (1..args.len()).find(|&j| {
