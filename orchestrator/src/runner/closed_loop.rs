@@ -189,7 +189,17 @@ fn polish_name(d: &Decision) -> String {
 }
 
 /// Run one arm to its end (or to the first error, keeping everything before it).
-pub fn run_arm(spec: &ArmSpec, mut progress: impl FnMut(f64)) -> ArmResult {
+pub fn run_arm(spec: &ArmSpec, progress: impl FnMut(f64)) -> ArmResult {
+    run_arm_with(spec, progress, run_loop)
+}
+
+/// Open the plant, run `run_loop` over it, keep what it recorded up to an error, time it: the
+/// frame of every loop (this one, and the controller FMU's timing in [`super::fmu_timing`]).
+pub(crate) fn run_arm_with<P: FnMut(f64)>(
+    spec: &ArmSpec,
+    mut progress: P,
+    run_loop: impl FnOnce(&ArmSpec, &mut FmuPlant, &mut ArmResult, &mut P) -> Result<(), String>,
+) -> ArmResult {
     let started = std::time::Instant::now();
     let mut result = ArmResult {
         spec_name: spec.name.clone(),
@@ -347,13 +357,8 @@ fn simulate(
                 v_b_measured: y.v_b,
                 r_s_pack,
                 v_sc: y.v_sc,
-                r_sc: limits.r_sc,
-                c_sc: limits.c_sc,
-                i_sc_min: limits.i_sc_min,
-                i_sc_max: limits.i_sc_max,
-                v_sc_min: limits.soc_sc_min * limits.v_sc_max,
-                v_sc_max: limits.soc_sc_max * limits.v_sc_max,
                 h,
+                ..TrackingInput::for_limits(&limits)
             })
         } else {
             c.i_sc

@@ -634,13 +634,8 @@ impl DigitalController {
                 v_b_measured: y.v_b,
                 r_s_pack,
                 v_sc: y.v_sc,
-                r_sc: limits.r_sc,
-                c_sc: limits.c_sc,
-                i_sc_min: limits.i_sc_min,
-                i_sc_max: limits.i_sc_max,
-                v_sc_min: limits.soc_sc_min * limits.v_sc_max,
-                v_sc_max: limits.soc_sc_max * limits.v_sc_max,
                 h,
+                ..TrackingInput::for_limits(&limits)
             })
         } else {
             c.i_sc

@@ -24,7 +24,7 @@ use crate::estimation::EstimatorStep;
 use super::closed_loop::{ArmResult, ArmSpec, ControllerPlan, EstimatorKind, Sample};
 use super::config::ControllerConfig;
 use super::digital::{Arm, DemandSource, DigitalConfig, DigitalController, DigitalInputs};
-use super::plant::{FmuPlant, PlantMeasurement};
+use super::plant::FmuPlant;
 
 /// Communication step of the plant under this timing (s).
 pub const COMM_STEP: f64 = 0.2;
@@ -102,32 +102,8 @@ fn step_of(code: i32) -> Option<EstimatorStep> {
 }
 
 /// Run one arm with the controller FMU's timing.
-pub fn run_arm(spec: &ArmSpec, mut progress: impl FnMut(f64)) -> ArmResult {
-    let started = std::time::Instant::now();
-    let mut result = ArmResult {
-        spec_name: spec.name.clone(),
-        samples: Vec::new(),
-        applied: Vec::new(),
-        final_measurement: PlantMeasurement::default(),
-        initial_measurement: PlantMeasurement::default(),
-        estimates: None,
-        step_times: None,
-        error: None,
-        wall_time_s: 0.0,
-    };
-    let mut plant = match FmuPlant::open(&spec.fmu, &spec.plant_start_values, spec.seed, 0.0) {
-        Ok(p) => p,
-        Err(e) => {
-            result.error = Some(e.to_string());
-            return result;
-        }
-    };
-    if let Err(e) = run_loop(spec, &mut plant, &mut result, &mut progress) {
-        result.error = Some(e);
-    }
-    result.applied = std::mem::take(&mut plant.applied);
-    result.wall_time_s = started.elapsed().as_secs_f64();
-    result
+pub fn run_arm(spec: &ArmSpec, progress: impl FnMut(f64)) -> ArmResult {
+    super::closed_loop::run_arm_with(spec, progress, run_loop)
 }
 
 fn run_loop(

@@ -45,6 +45,28 @@ pub struct TrackingInput {
 }
 
 /// The SC current to apply.
+impl TrackingInput {
+    /// The SC's terms (resistance, capacitance, current limits, voltage window) from the
+    /// controller's limits; the sample's terms are zero, to be set with `..` struct update.
+    pub fn for_limits(limits: &crate::control::HessLimits) -> Self {
+        Self {
+            p_demand_kw: 0.0,
+            i_b_new: 0.0,
+            i_b_old: 0.0,
+            v_b_measured: 0.0,
+            r_s_pack: 0.0,
+            v_sc: 0.0,
+            r_sc: limits.r_sc,
+            c_sc: limits.c_sc,
+            i_sc_min: limits.i_sc_min,
+            i_sc_max: limits.i_sc_max,
+            v_sc_min: limits.soc_sc_min * limits.v_sc_max,
+            v_sc_max: limits.soc_sc_max * limits.v_sc_max,
+            h: 0.0,
+        }
+    }
+}
+
 pub fn track(x: &TrackingInput) -> f64 {
     let v_b_new = x.v_b_measured - x.r_s_pack * (x.i_b_new - x.i_b_old);
     let p_sc_w = x.p_demand_kw * 1000.0 - v_b_new * x.i_b_new;
