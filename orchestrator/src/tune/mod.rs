@@ -405,7 +405,6 @@ pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
         .iter()
         .map(|(k, ..)| k.split_once('.').expect("knob keys are table.field").0)
         .collect();
-    tables.dedup();
     tables.sort();
     tables.dedup();
     for table in tables {
