@@ -48,7 +48,8 @@ fn run() -> &'static Run {
         }
         let check = orchestrator::runner::preflight::for_experiment(&cfg, &demand, &specs).unwrap();
         assert!(check.refusal.is_none(), "{:?}", check.refusal);
-        let summary = write_report(out.path(), &cfg, &demand, &specs, &results, &check).unwrap();
+        let summary =
+            write_report(out.path(), &cfg, &demand, &specs, &results, &check, None).unwrap();
         println!(
             "{}",
             std::fs::read_to_string(out.path().join("report.md")).unwrap()
@@ -465,4 +466,75 @@ fn the_consistent_pack_preset_runs_and_keeps_the_cell_and_pack_soc_together() {
         d_pack > 0.0 && (d_cell / d_pack - 1.0).abs() < 1e-3,
         "pack {d_pack} cell {d_cell}"
     );
+}
+
+/// The study over seeds scores each arm as the single run does: with the run's own seed alone
+/// it gives the run's numbers bit for bit, arm by arm (so no column is another arm's), and with
+/// three seeds every arm has three values and an interval.
+#[test]
+fn the_seed_study_scores_each_arm_as_its_own_run() {
+    use orchestrator::report::seeds::{seeds_from, study};
+    let r = run();
+    let one = study(&r.cfg, &seeds_from(&r.cfg, 1)).unwrap();
+    let s = &r.summary;
+    let tuned = s
+        .baseline_tuned
+        .as_ref()
+        .expect("the paper preset has a tuned baseline");
+    let conv = s.sic_convergence.as_ref().expect("a sic-convergence arm");
+    for (name, id) in [
+        ("sic", &s.sic),
+        ("sic-convergence", conv),
+        ("baseline", &s.baseline),
+        ("baseline-tuned", tuned),
+    ] {
+        let a = one
+            .arm(name)
+            .unwrap_or_else(|| panic!("{name} in the study"));
+        assert_eq!(a.rs_rms_mohm.mean, v(id.rs_rms_mohm), "{name}");
+        assert_eq!(a.soc_rms_percent.mean, 100.0 * v(id.soc_rms), "{name}");
+        assert_eq!(
+            a.rt_final_error_percent.mean,
+            v(id.rt_final_error_percent),
+            "{name}"
+        );
+    }
+    let three = study(&r.cfg, &seeds_from(&r.cfg, 3)).unwrap();
+    assert_eq!(
+        three.seeds,
+        vec![r.cfg.plant.seed, r.cfg.plant.seed + 1, r.cfg.plant.seed + 2]
+    );
+    assert!(three.stopped_early.is_empty(), "{:?}", three.stopped_early);
+    for a in &three.arms {
+        assert_eq!(a.rs_rms_mohm.n, 3, "{}", a.name);
+        assert!(a.rs_rms_mohm.ci95.is_finite(), "{}", a.name);
+    }
+    let red = three
+        .rs_rms_reduction_vs_tuned_percent
+        .expect("against the tuned baseline");
+    println!(
+        "R_s RMS reduction vs the tuned baseline over 3 seeds: {:.2} ± {:.2} %",
+        red.mean, red.ci95
+    );
+    assert!(
+        red.mean > 0.0,
+        "SIC identifies R_s better than the tuned baseline"
+    );
+}
+
+/// The accuracy the sequential estimator reaches on the shortened run (steps of 300 s and
+/// 400 s; the full preset's steps are one cycle each): R_t and τ at the end of step 2, and
+/// SoC over step 3.
+#[test]
+fn the_sequential_estimator_reaches_its_accuracy_bounds() {
+    let s = &run().summary.sic;
+    let (rt, tau) = (v(s.rt_final_error_percent), v(s.tau_final_error_percent));
+    let (soc_rms, soc_final) = (100.0 * v(s.soc_rms), 100.0 * v(s.soc_final_error));
+    println!(
+        "end of step 2: R_t {rt:+.2} %, τ {tau:+.2} %; step 3: SoC RMS {soc_rms:.3} %, final {soc_final:+.3} %"
+    );
+    assert!(rt.abs() < 5.0, "R_t {rt} %");
+    assert!(tau.abs() < 5.0, "τ {tau} %");
+    assert!(soc_rms < 0.5, "SoC RMS {soc_rms} %");
+    assert!(soc_final.abs() < 0.5, "SoC final {soc_final} %");
 }

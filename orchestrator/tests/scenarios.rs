@@ -19,6 +19,7 @@ const QUIET: Options = Options {
     quiet: true,
     preflight: true,
     timing: orchestrator::runner::experiment::Timing::Loop,
+    seeds: 1,
 };
 
 fn config(preset: &str, text: &str, cycle: &str, cycles: usize) -> RunConfig {
@@ -394,5 +395,40 @@ fn random_cycles_never_give_nan_and_are_refused_only_before_the_first_arm() {
                 assert_no_nan(&out);
             }
         }
+    }
+}
+
+/// A standstill (zero demand): MPC− draws nothing, so the energy percentages against it are not
+/// defined, and say so, instead of a ratio of rounding noise (once printed as 3e54 %).
+#[test]
+fn a_zero_demand_gives_reasons_not_percentages_of_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("standstill.csv");
+    std::fs::write(&log, "time_s,power_kw\n0,0\n200,0\n").unwrap();
+    let text = format!(
+        "[scenario]\ndemand = {:?}\ncycles = 1\n[plant]\nfmu = {:?}\n",
+        log.display().to_string(),
+        support::plant_fmu().display().to_string()
+    );
+    let cfg = RunConfig::from_toml("standstill.toml", &text).unwrap();
+    let out = dir.path().join("out");
+    let s = experiment(cfg, &out, QUIET).unwrap();
+    assert_no_nan(&out);
+    for (key, v) in [
+        (
+            "energy_increase_0p5hz_percent",
+            s.energy_increase_0p5hz_percent,
+        ),
+        (
+            "injection_cost_0p05hz_percent",
+            s.injection_cost_0p05hz_percent,
+        ),
+    ] {
+        assert!(v.is_none(), "{key} = {v:?}");
+        assert!(
+            s.reasons[key].contains("demand is about zero"),
+            "{}",
+            s.reasons[key]
+        );
     }
 }

@@ -194,6 +194,8 @@ fn error_falls_and_loss_rises_with_the_amplitude() {
         md.contains("### Knee") && md.contains("MPC− (multi-scale EKF)"),
         "{md}"
     );
+    // Every cell is a number or says why there is none (MPC−'s 0.5 Hz line is not measured).
+    assert!(!md.contains("NaN") && !md.contains("inf"), "{md}");
 }
 
 #[test]

@@ -7,10 +7,12 @@ use std::time::Instant;
 use clap::Args as ClapArgs;
 
 use crate::report::reproduce::{Summary, write_report};
+use crate::report::seeds;
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{Timing, arm_specs, run_arms_timed, write_arm};
 use crate::runner::plant::effective_parameters;
 use crate::runner::preflight;
+use crate::sweep::output::pm;
 
 #[derive(ClapArgs, Debug)]
 pub struct RunArgs {
@@ -38,6 +40,10 @@ pub struct RunArgs {
     /// `mpc-minus-0.2s` arm runs as MPC- with its own T_s and lambda1 under both.
     #[arg(long, value_enum, default_value = "loop")]
     pub timing: Timing,
+    /// Also rerun the arms that identify the cell over this many noise seeds (from
+    /// `plant.seed` on) and report each number as mean ± 95 % interval; 1: no rerun.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub seeds: u16,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -57,6 +63,9 @@ pub struct ReproduceArgs {
     /// Run even when the pre-flight check refuses the configuration.
     #[arg(long)]
     pub no_preflight: bool,
+    /// Noise seeds of the identification comparison over seeds (1: none).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..))]
+    pub seeds: u16,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
@@ -76,17 +85,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             quiet: args.quiet,
             preflight: !args.no_preflight,
             timing: args.timing,
+            seeds: args.seeds,
         },
     )
     .map(|_| ())
-}
-
-fn options(quiet: bool, no_preflight: bool) -> Options {
-    Options {
-        quiet,
-        preflight: !no_preflight,
-        timing: Timing::Loop,
-    }
 }
 
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
@@ -98,7 +100,13 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
         cfg.scenario.max_duration_s = Some(d);
         cfg.validate()?;
     }
-    experiment(cfg, &args.out, options(args.quiet, args.no_preflight)).map(|_| ())
+    let opts = Options {
+        quiet: args.quiet,
+        preflight: !args.no_preflight,
+        timing: Timing::Loop,
+        seeds: args.seeds,
+    };
+    experiment(cfg, &args.out, opts).map(|_| ())
 }
 
 /// Make `plant.parameters` list every Real parameter as the FMU will run with it: the file's
@@ -136,6 +144,8 @@ pub struct Options {
     pub preflight: bool,
     /// Timing convention of the loop (the controller FMU's, or the in-process loop's).
     pub timing: Timing,
+    /// Noise seeds of the identification comparison over seeds (1: none).
+    pub seeds: u16,
 }
 
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
@@ -170,7 +180,16 @@ pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, 
     for (spec, r) in specs.iter().zip(&results) {
         write_arm(out, spec, r)?;
     }
-    let summary = write_report(out, &cfg, &demand, &specs, &results, &check)?;
+    let across_seeds = match opts.seeds {
+        1 => None,
+        n => {
+            if !quiet {
+                eprintln!("identification over {n} seeds (the identifying arms, rerun) …");
+            }
+            Some(seeds::study(&cfg, &seeds::seeds_from(&cfg, n.into()))?)
+        }
+    };
+    let summary = write_report(out, &cfg, &demand, &specs, &results, &check, across_seeds)?;
     print_summary(&summary, started.elapsed().as_secs_f64(), out);
     let failures: Vec<String> = summary
         .arms
@@ -280,5 +299,19 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
             f(2)
         ),
     );
+    if let Some(st) = &s.across_seeds {
+        let b = st.arm("baseline-tuned").or(st.arm("baseline"));
+        if let (Some(sic), Some(b)) = (st.arm("sic"), b) {
+            println!(
+                "over {} seeds, SIC vs {}: R_s RMS {} vs {} mΩ, SoC RMS {} vs {} %",
+                st.seeds.len(),
+                b.name,
+                pm(&sic.rs_rms_mohm, 2),
+                pm(&b.rs_rms_mohm, 2),
+                pm(&sic.soc_rms_percent, 2),
+                pm(&b.soc_rms_percent, 2),
+            );
+        }
+    }
     println!("report: {}", out.join("report.md").display());
 }

@@ -150,6 +150,21 @@ pub fn final_error(samples: &[Sample], w: Window, f: impl Fn(&Sample) -> (f64, f
         .unwrap_or(f64::NAN)
 }
 
+/// Error of the last estimate in `w` relative to its truth, `(estimate − truth) / truth`.
+pub fn final_relative_error(
+    samples: &[Sample],
+    w: Window,
+    f: impl Fn(&Sample) -> (f64, f64),
+) -> f64 {
+    let (e, t) = samples
+        .iter()
+        .rev()
+        .find(|s| w.contains(s.t))
+        .map(f)
+        .unwrap_or((f64::NAN, f64::NAN));
+    (e - t) / t
+}
+
 /// Complex amplitude `(2/N) Σ i_b(t_k) e^{−iωt_k}` of the applied battery current at `f_hz` over
 /// `w`, on the samples at their own (absolute) times and over the largest whole number of
 /// periods in the window. Its modulus is the line's amplitude (A); absolute time makes the phase

@@ -3,5 +3,6 @@
 pub mod metrics;
 pub mod plot;
 pub mod reproduce;
+pub mod seeds;
 pub mod spectrum;
 pub mod summary;

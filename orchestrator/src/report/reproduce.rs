@@ -12,9 +12,11 @@ use crate::scenario::DemandProfile;
 
 use super::metrics::Window;
 use super::plot::{Panel, Series, figure};
+use super::seeds::SeedStudy;
 use super::spectrum::amplitude_spectrum;
 use super::summary::arm;
 pub use super::summary::{ArmSummary, Drawn, Identification, PreflightVsRun, Summary, summarize};
+use crate::sweep::output::pm;
 
 /// The paper's headline numbers (Sec. IV).
 pub mod paper {
@@ -169,26 +171,40 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
             String::new(),
         );
     }
-    // Against the best baseline we have: the tuned one where the configuration has it.
-    let best_baseline = s
-        .baseline_tuned
-        .as_ref()
-        .and_then(|t| t.rs_rms_mohm)
-        .into_iter()
-        .chain(s.baseline.rs_rms_mohm)
-        .reduce(f64::min);
-    let reduction = s
-        .sic
-        .rs_rms_mohm
-        .zip(best_baseline)
-        .map(|(x, y)| 100.0 * (1.0 - x / y));
+    // Against the best baseline we have (the tuned one where the configuration has it), over
+    // seeds where the run has them.
+    let (reduction, over) = match s.across_seeds.as_ref() {
+        Some(st) => {
+            let r = st
+                .rs_rms_reduction_vs_tuned_percent
+                .unwrap_or(st.rs_rms_reduction_vs_described_percent);
+            (
+                Some(r.mean),
+                format!("{} % ({} seeds)", pm(&r, 1), st.seeds.len()),
+            )
+        }
+        None => {
+            let best = s.baseline_tuned.as_ref().and_then(|t| t.rs_rms_mohm);
+            let r = s
+                .sic
+                .rs_rms_mohm
+                .zip(
+                    best.into_iter()
+                        .chain(s.baseline.rs_rms_mohm)
+                        .reduce(f64::min),
+                )
+                .map(|(x, y)| 100.0 * (1.0 - x / y));
+            let text = r.map_or("not reached (an R_s error above is missing)".into(), |r| {
+                format!("{r:.1} % (seed {})", cfg.plant.seed)
+            });
+            (r, text)
+        }
+    };
     row(
         &mut m,
-        "R_s RMS error reduction, MPC+ vs MPC− (the better baseline)",
+        "R_s RMS error reduction, MPC+ vs MPC− (the tuned baseline where there is one)",
         "47.4 %".into(),
-        reduction.map_or("not reached (an R_s error above is missing)".into(), |r| {
-            format!("{r:.1} %")
-        }),
+        over,
         points(reduction, 47.4),
     );
     let soc = |arm: &str, id: &Identification| {
@@ -343,6 +359,10 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     }
     energy_section(&mut m, s);
     identification_section(&mut m, s);
+    convergence_switched_section(&mut m, s);
+    if let Some(st) = &s.across_seeds {
+        super::seeds::section(&mut m, st);
+    }
     let _ = writeln!(m, "\n## Figures\n");
     for (f, what) in FIGURES {
         let _ = writeln!(m, "- `figures/{f}`: {what}");
@@ -353,6 +373,111 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         toml::to_string(&cfg.estimator).unwrap_or_default()
     );
     m
+}
+
+/// The SIC sequence with fixed step durations beside the one switched on convergence.
+fn convergence_switched_section(m: &mut String, s: &Summary) {
+    let (Some(conv), Some(fixed_arm), Some(conv_arm)) = (
+        s.sic_convergence.as_ref(),
+        s.arms.iter().find(|a| a.name == "sic"),
+        s.arms.iter().find(|a| a.name == "sic-convergence"),
+    ) else {
+        return;
+    };
+    let _ = writeln!(
+        m,
+        "\n## SIC with fixed step durations and switched on convergence\n\n\
+         The paper notes that steps 1 and 2 could end once their parameters have converged, to \
+         save the injection's energy. `sic-convergence` switches each step when the sequencer's \
+         convergence test passes (`[estimator.sequencer]`), over the same drive and noise; each \
+         arm is scored over its own step windows.\n"
+    );
+    let _ = writeln!(
+        m,
+        "| | fixed durations (`sic`) | switched on convergence (`sic-convergence`) |\n|---|---|---|"
+    );
+    let steps = |t: Option<crate::estimation::sequencer::StepTimes>| {
+        let f = |x: Option<f64>| x.map_or("—".into(), |v| format!("{v:.0}"));
+        t.map_or("—".into(), |t| {
+            format!(
+                "step 2 from {} s, step 3 from {} s",
+                f(t.step2_start),
+                f(t.step3_start)
+            )
+        })
+    };
+    let mut row = |what: &str, a: String, b: String| {
+        let _ = writeln!(m, "| {what} | {a} | {b} |");
+    };
+    row(
+        "steps",
+        steps(s.step_times),
+        steps(s.sic_convergence_step_times),
+    );
+    row(
+        "internal energy / losses (kJ)",
+        format!(
+            "{:.1} / {:.1}",
+            fixed_arm.energy.internal_kj, fixed_arm.energy.loss_kj
+        ),
+        format!(
+            "{:.1} / {:.1}",
+            conv_arm.energy.internal_kj, conv_arm.energy.loss_kj
+        ),
+    );
+    type Field = fn(&Identification) -> Option<f64>;
+    for (what, key, field, scale, unit) in [
+        (
+            "R_s RMS error",
+            "rs_rms_mohm",
+            (|i: &Identification| i.rs_rms_mohm) as Field,
+            1.0,
+            "mΩ",
+        ),
+        (
+            "R_s final error",
+            "rs_final_error_mohm",
+            |i| i.rs_final_error_mohm,
+            1.0,
+            "mΩ",
+        ),
+        (
+            "R_t final error",
+            "rt_final_error_percent",
+            |i| i.rt_final_error_percent,
+            1.0,
+            "%",
+        ),
+        (
+            "τ final error",
+            "tau_final_error_percent",
+            |i| i.tau_final_error_percent,
+            1.0,
+            "%",
+        ),
+        ("SoC RMS error", "soc_rms", |i| i.soc_rms, 100.0, "%"),
+        (
+            "SoC final error",
+            "soc_final_error",
+            |i| i.soc_final_error,
+            100.0,
+            "%",
+        ),
+        (
+            "Q final error",
+            "q_final_error_ah",
+            |i| i.q_final_error_ah,
+            1.0,
+            "Ah",
+        ),
+    ] {
+        let v = |arm: &str, id: &Identification| {
+            s.show(&format!("{arm}.{key}"), field(id), |x| {
+                format!("{:.3} {unit}", scale * x)
+            })
+        };
+        row(what, v("sic", &s.sic), v("sic_convergence", conv));
+    }
 }
 
 /// What the pre-flight check predicted beside what the longest arms drew.
@@ -646,8 +771,10 @@ pub fn write_report(
     specs: &[ArmSpec],
     results: &[ArmResult],
     check: &Preflight,
+    across_seeds: Option<SeedStudy>,
 ) -> Result<Summary, String> {
-    let summary = summarize(cfg, specs, results, check);
+    let mut summary = summarize(cfg, specs, results, check);
+    summary.across_seeds = across_seeds;
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let path = out.join("summary.json");
     std::fs::write(

@@ -38,6 +38,9 @@ pub struct Identification {
     pub rs_final_error_mohm: Option<f64>,
     pub rt_rms_mohm: Option<f64>,
     pub rt_final_error_mohm: Option<f64>,
+    /// Final R_t and τ errors relative to the truth (%): the end of step 2 for the SIC arm.
+    pub rt_final_error_percent: Option<f64>,
+    pub tau_final_error_percent: Option<f64>,
     pub tau_rms_s: Option<f64>,
     pub tau_final_error_s: Option<f64>,
     pub soc_rms: Option<f64>,
@@ -71,6 +74,15 @@ pub struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_tuned: Option<Identification>,
     pub step_times: Option<crate::estimation::sequencer::StepTimes>,
+    /// The SIC sequence switched on convergence (arm `sic-convergence`), scored over its own
+    /// step windows, when the experiment has that arm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sic_convergence: Option<Identification>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sic_convergence_step_times: Option<crate::estimation::sequencer::StepTimes>,
+    /// The identifying arms rerun over several noise seeds (`--seeds`), when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub across_seeds: Option<super::seeds::SeedStudy>,
     /// Amplitude of the battery current at the injection frequencies in the SIC run's step
     /// windows (A), of the same in a reference arm without injection over the same window
     /// (`mpc-minus-0.2s` for 0.5 Hz, `baseline` for 0.05 Hz), the line the injection adds
@@ -266,6 +278,9 @@ fn identification(
     let fin = |scale: f64, f: fn(&Sample) -> (f64, f64)| {
         move |s: &[Sample], w: Window| scale * metrics::final_error(s, w, f)
     };
+    let rel = |f: fn(&Sample) -> (f64, f64)| {
+        move |s: &[Sample], w: Window| 100.0 * metrics::final_relative_error(s, w, f)
+    };
     Identification {
         window_rs: w_rs.clone().ok(),
         window_rc: w_rc.clone().ok(),
@@ -275,7 +290,9 @@ fn identification(
         rs_final_error_mohm: m("rs_final_error_mohm", w_rs, &fin(1e3, rs)),
         rt_rms_mohm: m("rt_rms_mohm", w_rc, &rms(1e3, rt)),
         rt_final_error_mohm: m("rt_final_error_mohm", w_rc, &fin(1e3, rt)),
+        rt_final_error_percent: m("rt_final_error_percent", w_rc, &rel(rt)),
         tau_rms_s: m("tau_rms_s", w_rc, &rms(1.0, tau)),
+        tau_final_error_percent: m("tau_final_error_percent", w_rc, &rel(tau)),
         tau_final_error_s: m("tau_final_error_s", w_rc, &fin(1.0, tau)),
         soc_rms: m("soc_rms", w_soc, &rms(1.0, soc)),
         soc_final_error: m("soc_final_error", w_soc, &fin(1.0, soc)),
@@ -291,6 +308,40 @@ fn identification(
         q_convergence_s,
     }
 }
+
+/// The arms that identify the cell, in report order.
+pub const IDENTIFYING_ARMS: [&str; 4] = ["sic", "sic-convergence", "baseline", "baseline-tuned"];
+
+/// The identification of each identifying arm present in `specs`, scored as in [`summarize`]:
+/// over the `sic` arm's step windows, `sic-convergence` over its own. Needs the `sic` arm.
+pub(super) fn identifications(
+    specs: &[ArmSpec],
+    results: &[ArmResult],
+) -> Vec<(String, Identification)> {
+    let mut reasons = BTreeMap::new();
+    let mut scores = Scores {
+        reasons: &mut reasons,
+    };
+    let sic_windows = step_windows(arm(specs, results, "sic").1);
+    IDENTIFYING_ARMS
+        .iter()
+        .filter_map(|&name| {
+            let k = specs.iter().position(|s| s.name == name)?;
+            let r = &results[k];
+            let windows = match name {
+                "sic-convergence" => step_windows(r),
+                _ => sic_windows.clone(),
+            };
+            Some((
+                name.to_string(),
+                identification(name, r, &windows, &mut scores),
+            ))
+        })
+        .collect()
+}
+
+/// Below this internal energy (kJ) of the reference arm, a percentage against it is not defined.
+const MIN_REFERENCE_ENERGY_KJ: f64 = 1e-3;
 
 pub fn summarize(
     cfg: &RunConfig,
@@ -332,6 +383,15 @@ pub fn summarize(
             whole(a),
             whole(b),
         ) {
+            // A percentage of (next to) nothing is noise, not a result.
+            (Ok(_), Ok(y)) if y.internal_kj.abs() < MIN_REFERENCE_ENERGY_KJ => {
+                scores.keep(key, f64::NAN, || {
+                    format!(
+                        "not defined: `{b}` used {:.1e} kJ (the demand is about zero)",
+                        y.internal_kj
+                    )
+                })
+            }
             (Ok(x), Ok(y)) => scores.keep(key, f(&x, &y), || "not defined".into()),
             (Err(why), _) | (_, Err(why)) => scores.keep(key, f64::NAN, || why),
         };
@@ -398,10 +458,17 @@ pub fn summarize(
     let mean_i_ex_0p05hz_a = line("mean_i_ex_0p05hz_a", sic, w_rc, &mean_i_ex);
     let sic_id = identification("sic", sic, &windows, &mut scores);
     let baseline_id = identification("baseline", baseline, &windows, &mut scores);
-    let baseline_tuned_id = specs
-        .iter()
-        .position(|s| s.name == "baseline-tuned")
-        .map(|k| identification("baseline_tuned", &results[k], &windows, &mut scores));
+    let find = |name: &str| {
+        specs
+            .iter()
+            .position(|s| s.name == name)
+            .map(|k| &results[k])
+    };
+    let baseline_tuned_id =
+        find("baseline-tuned").map(|r| identification("baseline_tuned", r, &windows, &mut scores));
+    let sic_convergence = find("sic-convergence");
+    let sic_convergence_id = sic_convergence
+        .map(|r| identification("sic_convergence", r, &step_windows(r), &mut scores));
     for (k, w) in ["window_rs", "window_rc", "window_soc"]
         .iter()
         .zip(&windows)
@@ -422,6 +489,9 @@ pub fn summarize(
         baseline: baseline_id,
         baseline_tuned: baseline_tuned_id,
         step_times: sic.step_times,
+        sic_convergence: sic_convergence_id,
+        sic_convergence_step_times: sic_convergence.and_then(|r| r.step_times),
+        across_seeds: None,
         injected_amplitude_0p5hz_a,
         injected_amplitude_0p05hz_a,
         reference_amplitude_0p5hz_a,

@@ -9,6 +9,7 @@
 //! | `mpc-plus-0.05hz` | MPC+ 0.05 Hz | none (nominal R_s) | 1 cycle |
 //! | `mpc-minus-0.2s` | MPC− with the T_s and λ1 of MPC+ 0.5 Hz | none | 1 cycle |
 //! | `sic` | MPC+ 0.5 Hz → MPC+ 0.05 Hz → MPC−, following the estimator | sequential, R̂_s fed back | `cycles` |
+//! | `sic-convergence` | as `sic`, each step switched when its convergence test passes | sequential | `cycles` |
 //! | `baseline` | MPC− | multi-scale EKF as described (`[estimator]`) | `cycles` |
 //! | `baseline-tuned` | MPC− | multi-scale EKF as tuned (`[baseline_tuned]`, if set) | `cycles` |
 //!
@@ -35,6 +36,9 @@ pub const ENERGY_ARMS: [&str; 4] = [
     "mpc-plus-0.05hz",
     "mpc-minus-0.2s",
 ];
+
+/// Index of the `sic` arm in [`arm_specs`].
+const SIC_ARM: usize = 4;
 
 pub fn arm_specs(cfg: &RunConfig) -> Result<(DemandProfile, Vec<ArmSpec>), String> {
     let demand = cfg.demand()?;
@@ -115,6 +119,15 @@ pub fn arm_specs(cfg: &RunConfig) -> Result<(DemandProfile, Vec<ArmSpec>), Strin
         ),
     ];
     let mut specs = specs;
+    // The paper suggests switching to MPC− once steps 1–2 have converged, to save energy (its
+    // Sec. IV-C): this arm measures what that saves and costs in accuracy (unless the
+    // configuration already switches on convergence).
+    if !matches!(cfg.estimator.sequencer.switching, Switching::Convergence) {
+        let mut arm = specs[SIC_ARM].clone();
+        arm.name = "sic-convergence".into();
+        arm.estimator_config.sequencer.switching = Switching::Convergence;
+        specs.push(arm);
+    }
     if let Some(tuned) = cfg.baseline_tuned_estimator()? {
         let mut arm = base(
             "baseline-tuned",

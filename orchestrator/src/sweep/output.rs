@@ -32,6 +32,8 @@ struct SummaryRow {
     r_s_rms_mohm_ci95: f64,
     r_s_rms_second_half_mohm_mean: f64,
     r_s_rms_second_half_mohm_ci95: f64,
+    r_s_final_error_mohm_mean: f64,
+    r_s_final_error_mohm_std: f64,
     loss_kj_mean: f64,
     loss_kj_ci95: f64,
     internal_kj_mean: f64,
@@ -56,6 +58,8 @@ fn summary_csv(s: &SweepSummary) -> Result<String, String> {
             r_s_rms_mohm_ci95: p.r_s_rms_mohm.ci95,
             r_s_rms_second_half_mohm_mean: p.r_s_rms_second_half_mohm.mean,
             r_s_rms_second_half_mohm_ci95: p.r_s_rms_second_half_mohm.ci95,
+            r_s_final_error_mohm_mean: p.r_s_final_error_mohm.mean,
+            r_s_final_error_mohm_std: p.r_s_final_error_mohm.std,
             loss_kj_mean: p.loss_kj.mean,
             loss_kj_ci95: p.loss_kj.ci95,
             internal_kj_mean: p.internal_kj.mean,
@@ -86,19 +90,41 @@ fn point_line(p: &PointSummary) -> String {
         RunKind::MpcPlus => format!("MPC+ I_ex = {} A", p.i_ex_a),
     };
     format!(
-        "| {what} | {} | {} | {} | {} | {} | {:.2} | {} |",
+        "| {what} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
         pm(&p.r_s_rms_mohm, 2),
         pm(&p.r_s_rms_second_half_mohm, 2),
+        pm(&p.r_s_final_error_mohm, 3),
+        std_text(&p.r_s_final_error_mohm, 3),
         pm(&p.loss_kj, 2),
         pm(&p.internal_kj, 1),
         pm(&p.unmet_kj, 2),
-        p.line_0p5hz_a.mean,
+        line_text(p),
         if p.failed > 0 {
             format!("{} ({} failed)", p.runs, p.failed)
         } else {
             p.runs.to_string()
         }
     )
+}
+
+/// The seeds' standard deviation: the noise-limited spread of the estimate.
+fn std_text(m: &MeanCi, digits: usize) -> String {
+    if m.std.is_finite() {
+        format!("{:.d$}", m.std, d = digits)
+    } else {
+        format!("n = {}, no spread", m.n)
+    }
+}
+
+/// MPC− samples at 1 s, where 0.5 Hz is the Nyquist frequency: no line is measured there.
+fn line_text(p: &PointSummary) -> String {
+    match p.kind {
+        RunKind::MpcMinus => "— (0.5 Hz is Nyquist at T_s = 1 s)".into(),
+        RunKind::MpcPlus if p.line_0p5hz_a.mean.is_finite() => {
+            format!("{:.2}", p.line_0p5hz_a.mean)
+        }
+        RunKind::MpcPlus => "no data".into(),
+    }
 }
 
 fn knee_text(k: Option<f64>) -> String {
@@ -138,16 +164,17 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
         md,
         "Mean ± 95 % interval over seeds (Student t, n − 1 degrees of freedom). R_s RMS error of \
          the monitored cell over the whole run (from the initial guess, as the paper's figures) \
-         and over its second half; energy loss and internal energy from the FMU's meters; the \
+         and over its second half; the final error and its standard deviation across seeds (the \
+         spread the sensor noise leaves in the estimate); energy loss and internal energy from the FMU's meters; the \
          0.5 Hz line is the measured amplitude in the battery current.\n"
     );
     for &noise in &s.noise_levels {
         let _ = writeln!(md, "### {:.0} % noise\n", 100.0 * noise);
         let _ = writeln!(
             md,
-            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
+            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | R_s final error (mΩ) | its std across seeds (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
         for p in s.points.iter().filter(|p| p.noise_level == noise) {
             let _ = writeln!(md, "{}", point_line(p));
         }
@@ -157,16 +184,17 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
     let _ = writeln!(md, "Method: {}.\n", s.knee_method);
     let _ = writeln!(
         md,
-        "| noise | knee (loss vs R_s RMS) | knee (I_ex vs R_s RMS) | seeds whose own curve has this knee |"
+        "| noise | knee (loss vs R_s RMS) | knee (I_ex vs R_s RMS) | knee (loss vs R_s RMS, 2nd half) | seeds whose own curve has the first knee |"
     );
-    let _ = writeln!(md, "|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|");
     for k in &s.knees {
         let _ = writeln!(
             md,
-            "| {:.0} % | {} | {} | {:.0} % |",
+            "| {:.0} % | {} | {} | {} | {:.0} % |",
             100.0 * k.noise_level,
             knee_text(k.knee_i_ex_a),
             knee_text(k.knee_vs_i_ex_a),
+            knee_text(k.knee_second_half_i_ex_a),
             100.0 * k.seed_agreement
         );
     }
@@ -180,6 +208,16 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
             "not stable"
         },
         knees.join(", ")
+    );
+    let _ = writeln!(
+        md,
+        "Reading the curves: the whole-run RMS is dominated by the first seconds, while the \
+         estimate still holds its initial guess, and the excitation gate \
+         (`estimator.gating.min_current_rms_a` over `gating.window_s`) opens sooner the larger \
+         I_ex is, in whole samples: hence its steps. The second half's RMS is the \
+         noise-limited error; on a drive cycle the cycle's own current above \
+         `step1.cutoff_hz` excites R_s as well, so it falls with I_ex only where the \
+         injection dominates that current (a standstill demand shows the σ/I_ex law alone).\n"
     );
     for f in figure_names {
         let _ = writeln!(md, "![{f}]({f})");

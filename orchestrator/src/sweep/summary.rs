@@ -22,6 +22,8 @@ pub struct PointSummary {
     pub failed: usize,
     pub r_s_rms_mohm: MeanCi,
     pub r_s_rms_second_half_mohm: MeanCi,
+    /// Final `R̂_s − R_s` (mΩ); its `std` across seeds is the noise-limited spread of the estimate.
+    pub r_s_final_error_mohm: MeanCi,
     pub loss_kj: MeanCi,
     pub internal_kj: MeanCi,
     pub unmet_kj: MeanCi,
@@ -37,6 +39,9 @@ pub struct KneeSummary {
     pub knee_i_ex_a: Option<f64>,
     /// Knee of R_s RMS error against I_ex, on the seed means (a second reading).
     pub knee_vs_i_ex_a: Option<f64>,
+    /// Knee of the second half's R_s RMS error (after the convergence from the initial guess: the
+    /// noise-limited error) against energy loss, on the seed means.
+    pub knee_second_half_i_ex_a: Option<f64>,
     /// Knee (against energy loss) of each seed's own curve, in seed order.
     pub knee_per_seed_i_ex_a: Vec<Option<f64>>,
     /// Share of seeds whose own knee is the knee of the means.
@@ -73,6 +78,7 @@ fn point(noise_level: f64, kind: RunKind, i_ex_a: f64, rows: &[&RunRow]) -> Poin
         failed: rows.len() - ok.len(),
         r_s_rms_mohm: m(|r| r.r_s_rms_mohm),
         r_s_rms_second_half_mohm: m(|r| r.r_s_rms_second_half_mohm),
+        r_s_final_error_mohm: m(|r| r.r_s_final_error_mohm),
         loss_kj: m(|r| r.loss_kj),
         internal_kj: m(|r| r.internal_kj),
         unmet_kj: m(|r| r.unmet_kj),
@@ -122,6 +128,12 @@ pub fn summarize(m: &Merged) -> SweepSummary {
                 .map(|p| (p.i_ex_a, p.r_s_rms_mohm.mean))
                 .collect::<Vec<_>>(),
         ));
+        let knee_second_half_i_ex_a = at(chord_knee(
+            &curve
+                .iter()
+                .map(|p| (p.loss_kj.mean, p.r_s_rms_second_half_mohm.mean))
+                .collect::<Vec<_>>(),
+        ));
         let knee_per_seed_i_ex_a: Vec<Option<f64>> = plan
             .seeds
             .iter()
@@ -147,6 +159,7 @@ pub fn summarize(m: &Merged) -> SweepSummary {
             noise_level: noise,
             knee_i_ex_a,
             knee_vs_i_ex_a,
+            knee_second_half_i_ex_a,
             seed_agreement: agree as f64 / plan.seeds.len().max(1) as f64,
             knee_per_seed_i_ex_a,
         });
