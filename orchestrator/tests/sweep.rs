@@ -241,3 +241,55 @@ fn bad_input_is_named() {
     let e = hess_err(&["sweep", "--config", s(&config), "--threads", "0"]);
     assert!(e.contains("--threads"), "{e}");
 }
+
+/// `presets/sweep-standstill.toml` on a smaller grid: with the injection the only excitation,
+/// the spread of the final R_s estimate across seeds is noise-limited and falls as σ/I_ex (from
+/// 2 to 8 A, a quarter; the test allows up to 0.45), and so does the second half's RMS error.
+#[test]
+fn at_standstill_the_noise_limited_error_falls_as_one_over_i_ex() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let preset = std::fs::read_to_string(format!("{root}/presets/sweep-standstill.toml")).unwrap();
+    let text = preset
+        .replace(
+            "i_ex_a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]",
+            "i_ex_a = [2.0, 8.0]",
+        )
+        .replace("noise_levels = [0.5, 1.0, 2.0]", "noise_levels = [1.0]")
+        .replace("seeds = 10", "seeds = 6\nduration_s = 300.0")
+        .replace(
+            "\"data/demand/standstill.csv\"",
+            &format!("{:?}", format!("{root}/data/demand/standstill.csv")),
+        );
+    assert!(text.contains("i_ex_a = [2.0, 8.0]") && text.contains("seeds = 6"));
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("standstill.toml");
+    std::fs::write(&config, text).unwrap();
+    let out = dir.path().join("out");
+    let fmu = support::plant_fmu();
+    hess_ok(&[
+        "sweep",
+        "--config",
+        s(&config),
+        "--fmu",
+        s(&fmu),
+        "--quiet",
+        "--out",
+        s(&out),
+    ]);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let points = json["summary"]["points"].as_array().expect("points");
+    let at = |i_ex: f64, key: &str, field: &str| {
+        points
+            .iter()
+            .find(|p| p["i_ex_a"].as_f64() == Some(i_ex))
+            .and_then(|p| p[key][field].as_f64())
+            .unwrap_or_else(|| panic!("{key}.{field} at {i_ex} A"))
+    };
+    let spread = at(8.0, "r_s_final_error_mohm", "std") / at(2.0, "r_s_final_error_mohm", "std");
+    let second_half =
+        at(8.0, "r_s_rms_second_half_mohm", "mean") / at(2.0, "r_s_rms_second_half_mohm", "mean");
+    println!("8 A / 2 A: final-error spread × {spread:.3}, second-half RMS × {second_half:.3}");
+    assert!(spread < 0.45, "spread ratio {spread}");
+    assert!(second_half < 0.45, "second-half ratio {second_half}");
+}
