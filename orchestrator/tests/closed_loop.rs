@@ -125,21 +125,28 @@ fn step1_final_error_mohm(r: &ArmResult) -> f64 {
 }
 
 /// Step 1 without the RC pair's bias: with the lag basis (the default) R̂_s ends step 1 within
-/// 0.1 mΩ of the truth on the drive cycle; the paper's filter (no basis, no OCV-drift regressor),
-/// on the same run otherwise, is ≈ 0.5 mΩ high: the RC pair's in-phase response to the cycle's
+/// 0.1 mΩ of the truth on the drive cycle, as tuned (`[sequential_tuned]`) and as configured
+/// (`[estimator]`); the paper's filter (no basis, no OCV-drift regressor), on the same run
+/// otherwise (as configured), is ≈ 0.5 mΩ high: the RC pair's in-phase response to the cycle's
 /// low-frequency current, read as ohmic resistance.
 #[test]
 fn step1_ends_without_the_rc_bias() {
-    let ours = step1_final_error_mohm(arm(run(), "sic"));
-    let mut cfg = short_config();
-    cfg.estimator.step1.rc_regressor = false;
-    cfg.estimator.step1.ocv_drift_regressor = false;
-    let (_, specs) = arm_specs(&cfg).unwrap();
-    let sic: Vec<ArmSpec> = specs.into_iter().filter(|s| s.name == "sic").collect();
-    let paper = step1_final_error_mohm(&run_arms(&sic, true)[0]);
+    let tuned = step1_final_error_mohm(arm(run(), "sic"));
+    let sic_with = |rc_and_drift: bool| {
+        let mut cfg = short_config();
+        cfg.sequential_tuned = None;
+        cfg.estimator.step1.rc_regressor = rc_and_drift;
+        cfg.estimator.step1.ocv_drift_regressor = rc_and_drift;
+        let (_, specs) = arm_specs(&cfg).unwrap();
+        let sic: Vec<ArmSpec> = specs.into_iter().filter(|s| s.name == "sic").collect();
+        step1_final_error_mohm(&run_arms(&sic, true)[0])
+    };
+    let (ours, paper) = (sic_with(true), sic_with(false));
     println!(
-        "R_s error at the end of step 1: {ours:+.4} mΩ (paper's step-1 filter: {paper:+.4} mΩ)"
+        "R_s error at the end of step 1: {tuned:+.4} mΩ as tuned, {ours:+.4} mΩ as configured \
+         (the paper's step-1 filter: {paper:+.4} mΩ)"
     );
+    assert!(tuned.abs() < 0.1, "{tuned}");
     assert!(ours.abs() < 0.1, "{ours}");
     assert!(paper > 0.3, "the bias the basis removes: {paper}");
 }

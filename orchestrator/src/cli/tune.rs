@@ -13,7 +13,7 @@ use crate::tune::{Target, record, to_toml, tune};
 pub enum Which {
     /// The baseline's multi-scale EKF: writes `[baseline_tuned]`.
     MultiScale,
-    /// The SIC arm's sequential estimator: writes `[estimator]` keys.
+    /// The SIC arm's sequential estimator: writes `[sequential_tuned]`.
     Sequential,
     /// Both, with the same budget each.
     Both,
@@ -51,6 +51,10 @@ pub fn run(args: &Args) -> Result<(), String> {
     if let Some(fmu) = &args.fmu {
         cfg.plant.fmu = fmu.clone();
     }
+    // Tuning starts from `[estimator]` as configured: a tuned section already in the file is what
+    // this writes anew (so the preset's sections are reproduced from the preset itself).
+    cfg.baseline_tuned = None;
+    cfg.sequential_tuned = None;
     if args.seeds.contains(&cfg.plant.seed) {
         return Err(format!(
             "--seeds {:?} contains the evaluation seed {} (plant.seed): tune on other seeds",

@@ -358,7 +358,7 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
         );
     }
     energy_section(&mut m, s);
-    identification_section(&mut m, s);
+    identification_section(&mut m, cfg, s);
     convergence_switched_section(&mut m, s);
     if let Some(st) = &s.across_seeds {
         super::seeds::section(&mut m, st);
@@ -367,12 +367,34 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     for (f, what) in FIGURES {
         let _ = writeln!(m, "- `figures/{f}`: {what}");
     }
+    tuning_section(&mut m, cfg);
+    m
+}
+
+/// `[estimator]` (the `baseline` arm's, and everyone's base) and the tuned sections over it.
+fn tuning_section(m: &mut String, cfg: &RunConfig) {
     let _ = writeln!(
         m,
-        "\n## Estimator tuning (the same for both arms)\n\n```toml\n{}```",
+        "\n## Estimator settings\n\n`[estimator]`: the `baseline` arm as described reads it as it is; \
+         the SIC arms read `[sequential_tuned]` over it and `baseline-tuned` reads \
+         `[baseline_tuned]` over it, where the configuration has them (`hess tune`, the same \
+         procedure and budget for both).\n\n```toml\n{}```",
         toml::to_string(&cfg.estimator).unwrap_or_default()
     );
-    m
+    for (name, patch) in [
+        ("sequential_tuned", &cfg.sequential_tuned),
+        ("baseline_tuned", &cfg.baseline_tuned),
+    ] {
+        if let Some(p) = patch {
+            let mut t = toml::Table::new();
+            t.insert(name.into(), toml::Value::Table(p.clone()));
+            let _ = writeln!(
+                m,
+                "\n```toml\n{}```",
+                toml::to_string(&t).unwrap_or_default()
+            );
+        }
+    }
 }
 
 /// The SIC sequence with fixed step durations beside the one switched on convergence.
@@ -554,7 +576,7 @@ fn energy_section(m: &mut String, s: &Summary) {
     }
 }
 
-fn identification_section(m: &mut String, s: &Summary) {
+fn identification_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
     let _ = writeln!(m, "\n## Identification (monitored cell)\n");
     let window = |key: &str, w: Option<Window>| match w {
         Some(w) => format!("[{:.0}, {:.0}) s", w.from_s, w.to_s),
@@ -570,7 +592,12 @@ fn identification_section(m: &mut String, s: &Summary) {
     let tuned = s.baseline_tuned.as_ref();
     let _ = writeln!(
         m,
-        "| estimate | SIC (MPC+ / sequential) | baseline (MPC− / multi-scale EKF) as described |{}\n|---|---|---|{}",
+        "| estimate | SIC (MPC+ / sequential{}) | baseline (MPC− / multi-scale EKF) as described |{}\n|---|---|---|{}",
+        if cfg.sequential_tuned.is_some() {
+            ", as tuned: `[sequential_tuned]`"
+        } else {
+            ""
+        },
         if tuned.is_some() {
             " baseline as tuned (`hess tune`, `[baseline_tuned]`) |"
         } else {

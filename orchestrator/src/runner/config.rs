@@ -30,6 +30,11 @@ pub struct RunConfig {
     /// `[estimator]` like the SIC arm). Absent: no extra arm.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_tuned: Option<toml::Table>,
+    /// The sequential estimator as tuned (`hess tune`, the same procedure and budget):
+    /// `[estimator]` keys that differ for the SIC arms (`sic`, `sic-convergence`). The baselines
+    /// keep theirs. Absent: the SIC arms read `[estimator]` as it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequential_tuned: Option<toml::Table>,
     /// How values the file did not set were resolved (printed as comments by `--print-config`).
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -94,6 +99,7 @@ impl Default for RunConfig {
                 ..Default::default()
             },
             baseline_tuned: None,
+            sequential_tuned: None,
             notes: Vec::new(),
         }
     }
@@ -261,22 +267,38 @@ impl RunConfig {
             .validate()
             .map_err(|e| format!("estimator: {e}"))?;
         self.baseline_tuned_estimator()?;
+        self.sic_estimator()?;
         Ok(())
     }
 
     /// The estimator configuration of the `baseline-tuned` arm: `[baseline_tuned]` over
     /// `[estimator]`, key by key (`None` without `[baseline_tuned]`).
     pub fn baseline_tuned_estimator(&self) -> Result<Option<EstimatorConfig>, String> {
-        let Some(patch) = &self.baseline_tuned else {
-            return Ok(None);
-        };
+        self.baseline_tuned
+            .as_ref()
+            .map(|patch| self.patched_estimator("baseline_tuned", patch))
+            .transpose()
+    }
+
+    /// The estimator configuration of the SIC arms: `[sequential_tuned]` over `[estimator]`, key
+    /// by key, or `[estimator]` without it.
+    pub fn sic_estimator(&self) -> Result<EstimatorConfig, String> {
+        match &self.sequential_tuned {
+            Some(patch) => self.patched_estimator("sequential_tuned", patch),
+            None => Ok(self.estimator.clone()),
+        }
+    }
+
+    fn patched_estimator(
+        &self,
+        section: &str,
+        patch: &toml::Table,
+    ) -> Result<EstimatorConfig, String> {
         let mut base = toml::Table::try_from(&self.estimator).map_err(|e| e.to_string())?;
         merge(&mut base, patch);
-        let cfg: EstimatorConfig = base
-            .try_into()
-            .map_err(|e| format!("baseline_tuned: {e}"))?;
-        cfg.validate().map_err(|e| format!("baseline_tuned: {e}"))?;
-        Ok(Some(cfg))
+        let cfg: EstimatorConfig = base.try_into().map_err(|e| format!("{section}: {e}"))?;
+        cfg.validate().map_err(|e| format!("{section}: {e}"))?;
+        Ok(cfg)
     }
 }
 
@@ -404,6 +426,20 @@ mod tests {
         let bad = format!("{PAPER_PRESET}\n[baseline_tuned.step9]\nx = 1.0\n");
         let e = RunConfig::from_toml("bad.toml", &bad).unwrap_err();
         assert!(e.contains("baseline_tuned") && e.contains("step9"), "{e}");
+        // The same for the SIC arms' section, and it leaves the baselines' values alone.
+        let sic = paper.sic_estimator().unwrap();
+        assert_ne!(sic.step2.tau_rw_s, paper.estimator.step2.tau_rw_s);
+        assert_eq!(sic.model.v_noise_std_v, paper.estimator.model.v_noise_std_v);
+        let bad = PAPER_PRESET.replace("tau_rw_s = 6.005e-3", "tau_rw_s = -1.0");
+        assert_ne!(
+            bad, PAPER_PRESET,
+            "the preset's [sequential_tuned] sets tau_rw_s"
+        );
+        let e = RunConfig::from_toml("bad.toml", &bad).unwrap_err();
+        assert!(
+            e.contains("sequential_tuned") && e.contains("tau_rw_s"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! | `mpc-plus-0.5hz` | MPC+ 0.5 Hz | none (nominal R_s) | 1 cycle |
 //! | `mpc-plus-0.05hz` | MPC+ 0.05 Hz | none (nominal R_s) | 1 cycle |
 //! | `mpc-minus-0.2s` | MPC− with the T_s and λ1 of MPC+ 0.5 Hz | none | 1 cycle |
-//! | `sic` | MPC+ 0.5 Hz → MPC+ 0.05 Hz → MPC−, following the estimator | sequential, R̂_s fed back | `cycles` |
+//! | `sic` | MPC+ 0.5 Hz → MPC+ 0.05 Hz → MPC−, following the estimator | sequential (`[sequential_tuned]` over `[estimator]`), R̂_s fed back | `cycles` |
 //! | `sic-convergence` | as `sic`, each step switched when its convergence test passes | sequential | `cycles` |
 //! | `baseline` | MPC− | multi-scale EKF as described (`[estimator]`) | `cycles` |
 //! | `baseline-tuned` | MPC− | multi-scale EKF as tuned (`[baseline_tuned]`, if set) | `cycles` |
@@ -119,6 +119,7 @@ pub fn arm_specs(cfg: &RunConfig) -> Result<(DemandProfile, Vec<ArmSpec>), Strin
         ),
     ];
     let mut specs = specs;
+    specs[SIC_ARM].estimator_config = cfg.sic_estimator()?;
     // The paper suggests switching to MPC− once steps 1–2 have converged, to save energy (its
     // Sec. IV-C): this arm measures what that saves and costs in accuracy (unless the
     // configuration already switches on convergence).

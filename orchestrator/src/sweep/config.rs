@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::estimation::EstimatorConfig;
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 
 /// FMU parameter of the cell-voltage sensor noise (V).
@@ -78,6 +79,12 @@ pub struct SweepConfig {
     pub feed_back_r_s: bool,
     /// Nominal sensor noise (V), the 100 % level, for plant and estimator alike.
     pub nominal_noise_std_v: f64,
+    /// The estimators of the two kinds of run, resolved from the base: the SIC arm's sequential
+    /// estimator (`[sequential_tuned]` over `[estimator]`) for MPC+, the tuned baseline's
+    /// (`[baseline_tuned]`, else `[estimator]`) for the MPC− point, so that the curve compares
+    /// what the experiment compares.
+    pub sic_estimator: EstimatorConfig,
+    pub baseline_estimator: EstimatorConfig,
 }
 
 impl SweepConfig {
@@ -118,7 +125,13 @@ impl SweepFile {
             ));
         }
         let nominal_noise_std_v = nominal_noise(&base)?;
+        let sic_estimator = base.sic_estimator()?;
+        let baseline_estimator = base
+            .baseline_tuned_estimator()?
+            .unwrap_or_else(|| base.estimator.clone());
         Ok(SweepConfig {
+            sic_estimator,
+            baseline_estimator,
             base,
             i_ex_a: self.i_ex_a,
             noise_levels: self.noise_levels,

@@ -119,7 +119,10 @@ pub fn arm_spec(cfg: &SweepConfig, demand: &DemandProfile, grid: &Grid, run: &Gr
         .map(|(k, v)| (k.clone(), *v))
         .collect();
     plant_start_values.push((PLANT_NOISE_PARAMETER.into(), noise_std_v));
-    let mut estimator_config = base.estimator.clone();
+    let mut estimator_config = match run.kind {
+        RunKind::MpcMinus => cfg.baseline_estimator.clone(),
+        RunKind::MpcPlus => cfg.sic_estimator.clone(),
+    };
     estimator_config.model.v_noise_std_v = noise_std_v;
     // Step 1 must cover the whole run; one second past its end keeps the switch out of reach.
     let step2_s = match estimator_config.sequencer.switching {

@@ -137,8 +137,9 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
     let _ = writeln!(
         md,
         "`hess sweep` ({}, config {}): MPC+ 0.5 Hz with I_ex fixed at {:?} A and the sequential \
-         estimator held in step 1 (R_s from the 0.1 Hz high-passed signals), against MPC− with the \
-         multi-scale EKF; {} s per run from the same initial state; sensor noise {:?} × {} mV on \
+         estimator held in step 1 (R_s from the 0.1 Hz high-passed signals; `[sequential_tuned]` \
+         over `[estimator]` where the base has it), against MPC− with the multi-scale EKF \
+         (`[baseline_tuned]` likewise: the tuned baseline); {} s per run from the same initial state; sensor noise {:?} × {} mV on \
          plant and estimator alike; seeds {:?} (the same noise realisation for every point of a \
          seed); R̂_s fed back to MPC+: {}. {} runs{}.\n",
         s.name,

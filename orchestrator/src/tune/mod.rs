@@ -361,9 +361,9 @@ fn round_sig(x: f64, digits: i32) -> f64 {
     (x * scale).round() / scale
 }
 
-/// The tuned values as a TOML section: `[baseline_tuned]` (the baseline arm's estimator, over
-/// `[estimator]`) for the multi-scale EKF, `[estimator]` keys for the sequential estimator, with
-/// the procedure and the scores as comments.
+/// The tuned values as a TOML section over `[estimator]`: `[baseline_tuned]` (the `baseline-tuned`
+/// arm) for the multi-scale EKF, `[sequential_tuned]` (the SIC arms) for the sequential estimator,
+/// with the procedure and the scores as comments.
 pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
     let mut s = String::new();
     let pct = |x: f64| 100.0 * x;
@@ -398,7 +398,7 @@ pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
     );
     let section = match t.target {
         Target::MultiScale => "baseline_tuned",
-        Target::Sequential => "estimator",
+        Target::Sequential => "sequential_tuned",
     };
     let mut tables: Vec<&str> = t
         .values
