@@ -19,7 +19,8 @@
 //!
 //! **Search.** Nelder–Mead on the base-10 logarithms of the knobs (every knob is a positive
 //! scale: initial standard deviations, random-walk intensities, the trust region), from the
-//! configured values, initial simplex ±0.5 decade, standard coefficients (1, 2, 0.5, 0.5). It is
+//! configured values (`[estimator]`: a tuned section already in the file is ignored and written
+//! anew), initial simplex ±0.5 decade, standard coefficients (1, 2, 0.5, 0.5). It is
 //! deterministic: the same data and budget give the same result bit for bit. The **budget** is a
 //! number of objective evaluations, the same for both estimators by default.
 
