@@ -252,7 +252,7 @@ fn at_standstill_the_noise_limited_error_falls_as_one_over_i_ex() {
     let text = preset
         .replace(
             "i_ex_a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]",
-            "i_ex_a = [2.0, 8.0]",
+            "i_ex_a = [0.0, 2.0, 8.0]",
         )
         .replace("noise_levels = [0.5, 1.0, 2.0]", "noise_levels = [1.0]")
         .replace("seeds = 10", "seeds = 6\nduration_s = 300.0")
@@ -260,7 +260,7 @@ fn at_standstill_the_noise_limited_error_falls_as_one_over_i_ex() {
             "\"data/demand/standstill.csv\"",
             &format!("{:?}", format!("{root}/data/demand/standstill.csv")),
         );
-    assert!(text.contains("i_ex_a = [2.0, 8.0]") && text.contains("seeds = 6"));
+    assert!(text.contains("i_ex_a = [0.0, 2.0, 8.0]") && text.contains("seeds = 6"));
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("standstill.toml");
     std::fs::write(&config, text).unwrap();
@@ -292,4 +292,17 @@ fn at_standstill_the_noise_limited_error_falls_as_one_over_i_ex() {
     println!("8 A / 2 A: final-error spread × {spread:.3}, second-half RMS × {second_half:.3}");
     assert!(spread < 0.45, "spread ratio {spread}");
     assert!(second_half < 0.45, "second-half ratio {second_half}");
+    // I_ex = 0 is the energy reference on equal terms: reported, not a point of the curve.
+    let extra_8 = at(8.0, "loss_kj", "mean") - at(0.0, "loss_kj", "mean");
+    assert!(extra_8 > 0.0, "the injection costs energy: {extra_8} kJ");
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("Energy on equal terms"))
+        .expect("the equal-terms line");
+    assert!(line.contains("8 A +") && !line.contains("0 A"), "{line}");
+    assert!(
+        md.contains("I_ex = 0 A (no injection: the energy reference)"),
+        "{md}"
+    );
 }

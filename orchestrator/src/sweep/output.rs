@@ -87,6 +87,9 @@ pub fn pm(m: &MeanCi, digits: usize) -> String {
 fn point_line(p: &PointSummary) -> String {
     let what = match p.kind {
         RunKind::MpcMinus => "MPC− (multi-scale EKF)".to_string(),
+        RunKind::MpcPlus if p.i_ex_a == 0.0 => {
+            "MPC+ I_ex = 0 A (no injection: the energy reference)".to_string()
+        }
         RunKind::MpcPlus => format!("MPC+ I_ex = {} A", p.i_ex_a),
     };
     format!(
@@ -105,6 +108,33 @@ fn point_line(p: &PointSummary) -> String {
             p.runs.to_string()
         }
     )
+}
+
+/// The injection's extra losses along the curve against I_ex = 0 at the same T_s and λ1 (the
+/// MPC− point differs from MPC+ in both), when the grid has that point.
+fn equal_terms(s: &SweepSummary, noise: f64) -> Option<String> {
+    let curve: Vec<&PointSummary> = s
+        .points
+        .iter()
+        .filter(|p| p.noise_level == noise && p.kind == RunKind::MpcPlus)
+        .collect();
+    let reference = curve.iter().find(|p| p.i_ex_a == 0.0)?;
+    let extra: Vec<String> = curve
+        .iter()
+        .filter(|p| p.i_ex_a > 0.0)
+        .map(|p| {
+            format!(
+                "{} A {:+.2} kJ",
+                p.i_ex_a,
+                p.loss_kj.mean - reference.loss_kj.mean
+            )
+        })
+        .collect();
+    Some(format!(
+        "Energy on equal terms (the injection alone: extra losses over I_ex = 0, same T_s and λ1; \
+         the MPC− point differs in both): {}.",
+        extra.join(", ")
+    ))
 }
 
 /// The seeds' standard deviation: the noise-limited spread of the estimate.
@@ -180,6 +210,9 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
             let _ = writeln!(md, "{}", point_line(p));
         }
         let _ = writeln!(md);
+        if let Some(line) = equal_terms(s, noise) {
+            let _ = writeln!(md, "{line}\n");
+        }
     }
     let _ = writeln!(md, "### Knee\n");
     let _ = writeln!(md, "Method: {}.\n", s.knee_method);

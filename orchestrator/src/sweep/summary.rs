@@ -103,8 +103,14 @@ pub fn summarize(m: &Merged) -> SweepSummary {
             let rows = rows_of(noise, RunKind::MpcMinus, 0.0);
             points.push(point(noise, RunKind::MpcMinus, 0.0, &rows));
         }
-        let curve: Vec<PointSummary> = plan
-            .i_ex_a
+        // I_ex = 0 (MPC+'s T_s and λ1 without injection) is the curve's energy reference on
+        // equal terms, not a point of the trade-off: the knees are over the injected amplitudes.
+        let injected: Vec<f64> = plan.i_ex_a.iter().copied().filter(|&i| i > 0.0).collect();
+        if plan.i_ex_a.first() == Some(&0.0) {
+            let rows = rows_of(noise, RunKind::MpcPlus, 0.0);
+            points.push(point(noise, RunKind::MpcPlus, 0.0, &rows));
+        }
+        let curve: Vec<PointSummary> = injected
             .iter()
             .map(|&i| {
                 point(
@@ -115,7 +121,7 @@ pub fn summarize(m: &Merged) -> SweepSummary {
                 )
             })
             .collect();
-        let at = |k: Option<usize>| k.map(|k| plan.i_ex_a[k]);
+        let at = |k: Option<usize>| k.map(|k| injected[k]);
         let knee_i_ex_a = at(chord_knee(
             &curve
                 .iter()
@@ -138,8 +144,7 @@ pub fn summarize(m: &Merged) -> SweepSummary {
             .seeds
             .iter()
             .map(|&seed| {
-                let pts: Vec<(f64, f64)> = plan
-                    .i_ex_a
+                let pts: Vec<(f64, f64)> = injected
                     .iter()
                     .map(|&i| {
                         rows_of(noise, RunKind::MpcPlus, i)
