@@ -32,6 +32,9 @@ fn hess_run_with_fmu_timing_agrees_with_the_system_sample_for_sample() {
     let system = simulate_ssp(&e2e::system_ssp(), 0.0, STOP, STEP).expect("system run");
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
     cfg.plant.fmu = e2e::plant_fmu();
+    // The system's controller FMU runs its estimator at its defaults, `[estimator]` as configured
+    // (fmpy's SSP master applies no parameters), not the preset's `[sequential_tuned]`.
+    cfg.sequential_tuned = None;
     let (_, specs) = arm_specs(&cfg).unwrap();
     let mut spec = specs.into_iter().find(|s| s.name == "sic").unwrap();
     // The system's plant runs at its defaults (fmpy's SSP master applies no parameters).
