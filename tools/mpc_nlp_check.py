@@ -10,7 +10,7 @@ orchestrator/src/control/FORMULATION.md; all N battery-current rows are kept (no
 
 Usage: mpc_nlp_check.py CASES.json OUT.json
   CASES.json: {"cases": [{"params": <MpcParams as serialised by Rust>, "input": {t, p_demand_kw,
-               soc_b, v_sc, r_s_hat}}, ...]}
+               soc_b, v_sc, r_s_hat}, "ipopt_tol"?: IPOPT's tol, default 1e-10}, ...]}
   OUT.json:   {"results": [{"objective", "i_b", "i_ex", "i_b_applied", "i_sc0", "success",
                "status", "ipopt_time_s"}, ...]}
 """
@@ -40,7 +40,7 @@ def injection(prm):
 class Nlp:
     """One IPOPT solver per parameter set; the per-case data enter as NLP parameters."""
 
-    def __init__(self, prm):
+    def __init__(self, prm, tol=1e-10):
         self.prm = prm
         lim = prm["limits"]
         n = prm["horizon"]
@@ -110,13 +110,13 @@ class Nlp:
             "print_time": False,
             "ipopt": {
                 "print_level": 0,
-                "tol": 1e-10,
-                "constr_viol_tol": 1e-10,
-                "acceptable_tol": 1e-9,
-                "acceptable_constr_viol_tol": 1e-9,
+                "tol": tol,
+                "constr_viol_tol": tol,
+                "acceptable_tol": 10 * tol,
+                "acceptable_constr_viol_tol": 10 * tol,
                 "acceptable_iter": 5,
                 "bound_relax_factor": 1e-12,
-                "max_iter": 500,
+                "max_iter": 500 if tol >= 1e-10 else 3000,
                 "mu_strategy": "adaptive",
             },
         }
@@ -211,9 +211,10 @@ def main():
     solvers = {}
     results = []
     for case in cases:
-        key = json.dumps(case["params"], sort_keys=True)
+        tol = case.get("ipopt_tol", 1e-10)
+        key = (json.dumps(case["params"], sort_keys=True), tol)
         if key not in solvers:
-            solvers[key] = Nlp(case["params"])
+            solvers[key] = Nlp(case["params"], tol)
         results.append(solvers[key].solve(case["input"]))
     with open(sys.argv[2], "w") as fh:
         json.dump({"results": results}, fh)

@@ -42,6 +42,19 @@ fn script() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tools/mpc_nlp_check.py")
 }
 
+/// IPOPT's tolerance for the second look at a case that disagrees at the default 1e-10.
+///
+/// Why a second look (seed sweep, HESS_TEST_SEED = 7, 12, 14): on states outside the bands the
+/// optimum can carry a slack of several hundred kW, so J ≈ 1e7 is almost all ρ·s, and the cost is
+/// nearly flat along the remaining freedom (SC power moved between steps whose mismatches have the
+/// same sign costs nothing in ρ·Σ|m_k|, only R_SC i² + λ1 (v − v_ref)², ≈ 0.1 W/A²; I_ex and i_b
+/// similarly). IPOPT at tol 1e-10 (on J/1000) then stops up to 1e-3 A from the optimum, slightly
+/// infeasible (its J *below* ours by 4e-3 at seed 7, which no feasible point can be). Re-solved
+/// at 1e-13 it moves onto our certified point: seed 7 MPC+ 0.05 Hz i_SC 1.0e-3 → 2.6e-6 A,
+/// seed 12 fixed I_ex i_SC 1.4e-4 → 7.5e-6 A, seed 14 MPC+ 0.05 Hz i_b 4.8e-4 → 4e-9 A. 1e-13
+/// for all cases would cost ≈ 3× the IPOPT time, so only disagreeing cases get it.
+const IPOPT_TIGHT_TOL: f64 = 1e-13;
+
 /// Run the NLP check on `cases` (JSON objects with `params` and `input`), return its results.
 fn run_nlp(cases: &[Value]) -> Vec<Value> {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -139,6 +152,27 @@ enum States {
     OutOfBand,
 }
 
+/// Relative objective difference and |Δ i_b applied|, |Δ i_SC| (A) against one IPOPT result.
+fn differences(plan: &Plan, i_b_applied: f64, i_sc: f64, r: &Value) -> (f64, f64, f64) {
+    let obj = r["objective"].as_f64().expect("objective");
+    (
+        (plan.objective - obj).abs() / obj.abs().max(1.0),
+        (i_b_applied - r["i_b_applied"].as_f64().expect("i_b")).abs(),
+        (i_sc - r["i_sc0"].as_f64().expect("i_sc0")).abs(),
+    )
+}
+
+/// What is over tolerance against one IPOPT result, if anything.
+fn disagreement(plan: &Plan, i_b_applied: f64, i_sc: f64, r: &Value) -> Option<String> {
+    let (rel, d_ib, d_isc) = differences(plan, i_b_applied, i_sc, r);
+    (rel > OBJECTIVE_REL_TOL || d_ib > CURRENT_TOL_A || d_isc > CURRENT_TOL_A).then(|| {
+        format!(
+            "J {} vs {} (rel {rel:.2e}), Δi_b {d_ib:.2e} A, Δi_SC {d_isc:.2e} A (IPOPT {})",
+            plan.objective, r["objective"], r["status"]
+        )
+    })
+}
+
 fn compare(name: &str, params: MpcParams, seed: u64, states: States) {
     let seed = seed::test_seed(&format!("mpc_optimality {name} {states:?}"), seed);
     let mut mpc = Mpc::new(params.clone()).expect("controller");
@@ -177,8 +211,29 @@ fn compare(name: &str, params: MpcParams, seed: u64, states: States) {
         .iter()
         .map(|(inp, ..)| json!({ "params": params, "input": inp }))
         .collect();
-    let theirs = run_nlp(&json_cases);
+    let mut theirs = run_nlp(&json_cases);
     assert_eq!(theirs.len(), ours.len());
+    // Cases that disagree at the default tolerance get a second, tighter IPOPT solve
+    // (IPOPT_TIGHT_TOL); the comparison below uses it.
+    let off: Vec<usize> = (0..ours.len())
+        .filter(|&i| {
+            let (_, plan, i_b_applied, i_sc) = &ours[i];
+            disagreement(plan, *i_b_applied, *i_sc, &theirs[i]).is_some()
+        })
+        .collect();
+    let tight_cases: Vec<Value> = off
+        .iter()
+        .map(|&i| {
+            let mut c = json_cases[i].clone();
+            c["ipopt_tol"] = json!(IPOPT_TIGHT_TOL);
+            c
+        })
+        .collect();
+    if !tight_cases.is_empty() {
+        for (&i, r) in off.iter().zip(run_nlp(&tight_cases)) {
+            theirs[i] = r;
+        }
+    }
 
     let (mut worst_rel, mut worst_ib, mut worst_isc, mut feasible) = (0.0f64, 0.0f64, 0.0f64, 0);
     let mut failures = Vec::new();
@@ -187,31 +242,26 @@ fn compare(name: &str, params: MpcParams, seed: u64, states: States) {
             r["success"].as_bool() == Some(true),
             "{name}: IPOPT failed {r} on {inp:?}"
         );
-        let obj = r["objective"].as_f64().expect("objective");
-        let rel = (plan.objective - obj).abs() / obj.abs().max(1.0);
-        let d_ib = (i_b_applied - r["i_b_applied"].as_f64().expect("i_b")).abs();
-        let d_isc = (i_sc - r["i_sc0"].as_f64().expect("i_sc0")).abs();
+        let (rel, d_ib, d_isc) = differences(plan, *i_b_applied, *i_sc, r);
         if plan.slack_kw < 1e-6 {
             feasible += 1;
         }
         worst_rel = worst_rel.max(rel);
         worst_ib = worst_ib.max(d_ib);
         worst_isc = worst_isc.max(d_isc);
-        if rel > OBJECTIVE_REL_TOL || d_ib > CURRENT_TOL_A || d_isc > CURRENT_TOL_A {
-            failures.push(format!(
-                "{inp:?}: J {} vs {obj} (rel {rel:.2e}), Δi_b {d_ib:.2e} A, Δi_SC {d_isc:.2e} A, \
-                 ipopt i_ex {}",
-                plan.objective, r["i_ex"]
-            ));
+        if let Some(what) = disagreement(plan, *i_b_applied, *i_sc, r) {
+            failures.push(format!("{inp:?}: {what}, ipopt i_ex {}", r["i_ex"]));
         }
     }
     println!(
         "{name} ({states:?}, seed {seed}): {} cases ({feasible} feasible), worst objective rel \
          diff {worst_rel:.3e}, worst |Δ i_b applied| {worst_ib:.3e} A, worst |Δ i_SC| \
-         {worst_isc:.3e} A, {} over tolerance, polish certified {certified} ({degenerate} with \
-         dependent active rows dropped), rejected {rejected:?}",
+         {worst_isc:.3e} A, {} over tolerance ({} re-solved by IPOPT at tol {IPOPT_TIGHT_TOL:e}), \
+         polish certified {certified} ({degenerate} with dependent active rows dropped), \
+         rejected {rejected:?}",
         ours.len(),
-        failures.len()
+        failures.len(),
+        off.len()
     );
     // Outside the bands the HESS often cannot serve the demand (the battery may not move further
     // out), so only the in-band draw is required to be mostly feasible.

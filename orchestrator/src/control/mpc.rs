@@ -323,20 +323,7 @@ impl Mpc {
     /// `MAX_REPAIRS` times along the failed certificates; None if nothing was certified.
     fn warm_solve(&self, nlp: &Nlp) -> Option<(active_set::Certified, ActiveSet)> {
         let warm = self.warm.as_ref()?;
-        let mut set = warm.set.clone();
-        let mut y = warm.y.clone();
-        for _ in 0..=MAX_REPAIRS {
-            match active_set::solve(nlp, &set, &y) {
-                Ok(cert) => return Some((cert, set)),
-                Err(failure) => {
-                    set.apply(failure.repair?);
-                    if let Some(last) = failure.y {
-                        y = last;
-                    }
-                }
-            }
-        }
-        None
+        solve_repaired(nlp, warm.set.clone(), warm.y.clone(), &mut Vec::new()).ok()
     }
 
     /// Polish Clarabel's solution y0: KKT solves on the active sets read off its complementarity
@@ -355,17 +342,16 @@ impl Mpc {
             if tried.contains(&set) {
                 continue;
             }
-            match active_set::solve(nlp, &set, &y0) {
-                Ok(cert) => {
+            match solve_repaired(nlp, set, y0.clone(), &mut tried) {
+                Ok((cert, set)) => {
                     let polish = Polish::Certified {
                         newton_iterations: cert.newton_iterations,
                         dependent_rows: cert.dependent_rows,
                     };
                     return (cert.y, Some(set), polish);
                 }
-                Err(failure) => {
-                    first_reason.get_or_insert(failure.reason);
-                    tried.push(set);
+                Err(reason) => {
+                    first_reason.get_or_insert(reason);
                 }
             }
         }
@@ -489,6 +475,43 @@ impl Mpc {
             },
         }
     }
+}
+
+/// A KKT solve on `set` from `y`, repaired up to `MAX_REPAIRS` times along the failed
+/// certificates (each repair adds the most violated row, drops the most negative multiplier, or
+/// pins / releases a mismatch sign, and restarts from the last Newton iterate). Sets already in
+/// `tried` are not solved again; every set solved is added to it. On failure, the first reason.
+///
+/// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
+/// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at
+/// tolerance 1e-8 can stop 1e-2 A inside the bound, with slack and dual of the same size, so no
+/// complementarity threshold marks the row active; the certificate then names it and one repair
+/// certifies the optimum (seeds 18 and 20 of the optimality tests).
+fn solve_repaired(
+    nlp: &Nlp,
+    mut set: ActiveSet,
+    mut y: Vec<f64>,
+    tried: &mut Vec<ActiveSet>,
+) -> Result<(active_set::Certified, ActiveSet), Reject> {
+    let mut first = None;
+    for _ in 0..=MAX_REPAIRS {
+        if tried.contains(&set) {
+            break;
+        }
+        tried.push(set.clone());
+        match active_set::solve(nlp, &set, &y) {
+            Ok(cert) => return Ok((cert, set)),
+            Err(failure) => {
+                first.get_or_insert(failure.reason);
+                let Some(repair) = failure.repair else { break };
+                set.apply(repair);
+                if let Some(last) = failure.y {
+                    y = last;
+                }
+            }
+        }
+    }
+    Err(first.unwrap_or(Reject::Singular))
 }
 
 /// Step-0 balance fields of the diagnostics for a command (slack_kw is the step-0 |mismatch|
