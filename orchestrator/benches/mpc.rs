@@ -1,9 +1,13 @@
-//! Solve time of MPC− and MPC+ (Clarabel) at N = 10, 20, 50, 100, and the ratio against IPOPT
-//! (tools/mpc_nlp_check.py) on the same N = 10 problems, measured in the same run.
+//! Solve time of MPC− and MPC+ at N = 10, 20, 50, 100: the active-set path (previous step's set,
+//! else the structural guess, Clarabel + polish only when neither certifies) against the old path
+//! (Clarabel + polish on every step, `warm_active_set = false`), interleaved on the same problems
+//! in the same run, and the ratio against IPOPT (tools/mpc_nlp_check.py) on the N = 10 problems.
 //!
-//! `cargo bench -p orchestrator --bench mpc` (set `HESS_PYTHON` for the IPOPT ratio). First a
-//! percentile table (median / p99 of the Clarabel solve time per step, as reported in the
-//! diagnostics), then the criterion benchmarks of a whole `step` (data update + solve).
+//! `cargo bench -p orchestrator --bench mpc` (set `HESS_PYTHON` for the IPOPT ratio;
+//! `-- --test` runs the criterion part once). Two percentile tables (median / p99 / max of the
+//! solve time per step, as the controller reports it in its diagnostics): in the loop (a drive
+//! cycle, the state moved by the commands) and cold (random instances, memory reset before each
+//! solve), then the criterion benchmarks of a whole `step` (data update + solve).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -12,7 +16,7 @@ use criterion::Criterion;
 use orchestrator::control::{Controller, ControllerInput, Decision, Mpc, MpcParams, SolvePath};
 use orchestrator::scenario::{DemandProfile, DriveCycle, Vehicle};
 
-/// Fixed-seed random states and demands.
+/// Fixed-seed random states and demands; every fourth one with a state outside its band.
 fn inputs(count: usize) -> Vec<ControllerInput> {
     let mut s = 0x5EED_u64;
     let mut u = |lo: f64, hi: f64| {
@@ -22,19 +26,38 @@ fn inputs(count: usize) -> Vec<ControllerInput> {
         lo + (hi - lo) * ((s >> 11) as f64 / (1u64 << 53) as f64)
     };
     (0..count)
-        .map(|_| ControllerInput {
-            t: u(0.0, 2000.0),
-            p_demand_kw: u(-120.0, 150.0),
-            soc_b: u(0.25, 0.85),
-            v_sc: u(330.0, 612.0),
-            r_s_hat: u(0.03, 0.09),
+        .map(|i| {
+            let mut c = ControllerInput {
+                t: u(0.0, 2000.0),
+                p_demand_kw: u(-120.0, 150.0),
+                soc_b: u(0.25, 0.85),
+                v_sc: u(330.0, 612.0),
+                r_s_hat: u(0.03, 0.09),
+            };
+            match i % 16 {
+                3 => c.soc_b = u(0.1, 0.2),
+                7 => c.soc_b = u(0.9, 0.97),
+                11 => c.v_sc = u(200.0, 312.0),
+                15 => c.v_sc = u(619.0, 625.0),
+                _ => {}
+            }
+            c
         })
         .collect()
 }
 
+/// Presets × horizons; `HESS_BENCH_N="10 100"` restricts the horizons (quick looks).
 fn configs() -> Vec<(String, MpcParams)> {
+    let horizons: Vec<usize> = std::env::var("HESS_BENCH_N")
+        .ok()
+        .map(|s| {
+            s.split_whitespace()
+                .filter_map(|n| n.parse().ok())
+                .collect()
+        })
+        .unwrap_or_else(|| vec![10, 20, 50, 100]);
     let mut v = Vec::new();
-    for n in [10, 20, 50, 100] {
+    for n in horizons {
         for (name, mut p) in [
             ("MPC-", MpcParams::mpc_minus()),
             ("MPC+0.5Hz", MpcParams::mpc_plus_0p5hz()),
@@ -51,48 +74,111 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Median / p99 of the solve time per configuration; IPOPT ratio at N = 10.
+/// Solve times (µs) of both paths on the same problems, and what the new path did.
+#[derive(Default)]
+struct Pair {
+    new: Vec<f64>,
+    old: Vec<f64>,
+    clarabel: usize,
+    fallbacks: usize,
+    max_diff: f64,
+}
+
+impl Pair {
+    /// Solve `inp` with both controllers, the order alternating (so neither always runs on a warm
+    /// cache), and record the times and the largest difference of the commands.
+    fn step(&mut self, k: usize, new: &mut Mpc, old: &mut Mpc, inp: &ControllerInput) -> Decision {
+        let (a, b) = if k.is_multiple_of(2) {
+            let a = new.step(inp).expect("valid input");
+            (a, old.step(inp).expect("valid input"))
+        } else {
+            let b = old.step(inp).expect("valid input");
+            (new.step(inp).expect("valid input"), b)
+        };
+        self.clarabel += usize::from(a.diagnostics.path == SolvePath::Clarabel);
+        self.fallbacks += usize::from(a.diagnostics.fallback.is_some());
+        self.new.push(a.diagnostics.solve_time_us);
+        self.old.push(b.diagnostics.solve_time_us);
+        self.max_diff = self
+            .max_diff
+            .max((a.command.i_b_applied - b.command.i_b_applied).abs())
+            .max((a.command.i_sc - b.command.i_sc).abs());
+        a
+    }
+
+    fn header(title: &str) {
+        println!("\n{title}");
+        println!(
+            "{:<18} {:>6} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} | {:>6} {:>6} {:>6} | {:>9} {:>4} {:>8}",
+            "config",
+            "steps",
+            "new med",
+            "p99",
+            "max",
+            "old med",
+            "p99",
+            "max",
+            "×med",
+            "×p99",
+            "×max",
+            "Clarabel",
+            "fb",
+            "max ΔA"
+        );
+    }
+
+    /// One table row; returns the new path's median (µs).
+    fn row(&mut self, name: &str) -> f64 {
+        self.new.sort_by(f64::total_cmp);
+        self.old.sort_by(f64::total_cmp);
+        let (n, o) = (&self.new, &self.old);
+        let q = |v: &[f64], x| percentile(v, x);
+        println!(
+            "{name:<18} {:>6} | {:>8.1} {:>8.1} {:>8.1} | {:>8.1} {:>8.1} {:>8.1} | {:>6.1} {:>6.1} {:>6.1} | {:>8.1}% {:>4} {:>8.1e}",
+            n.len(),
+            q(n, 0.5),
+            q(n, 0.99),
+            q(n, 1.0),
+            q(o, 0.5),
+            q(o, 0.99),
+            q(o, 1.0),
+            q(o, 0.5) / q(n, 0.5),
+            q(o, 0.99) / q(n, 0.99),
+            q(o, 1.0) / q(n, 1.0),
+            100.0 * self.clarabel as f64 / n.len() as f64,
+            self.fallbacks,
+            self.max_diff
+        );
+        q(n, 0.5)
+    }
+}
+
+/// The same parameters with the active-set path off: Clarabel + polish on every step.
+fn old_path(p: &MpcParams) -> Mpc {
+    let mut old = p.clone();
+    old.solver.warm_active_set = false;
+    Mpc::new(old).expect("preset")
+}
+
+/// Cold solves (memory reset before each): new path vs old path; IPOPT ratio at N = 10.
 fn percentile_report() {
-    println!(
-        "\n{:<18} {:>7} {:>11} {:>11} {:>9} {:>9}",
-        "config", "solves", "median µs", "p99 µs", "iters", "fallbacks"
+    Pair::header(
+        "Cold solves (random instances, a quarter outside the bands; memory reset before each): \
+         new path vs old path (Clarabel + polish), µs; ×: old / new",
     );
     let cases = inputs(400);
     for (name, p) in configs() {
         let count = if p.horizon >= 50 { 100 } else { 400 };
-        let mut mpc = match Mpc::new(p.clone()) {
-            Ok(m) => m,
-            Err(e) => {
-                println!("{name}: {e}");
-                continue;
-            }
-        };
-        let (mut times, mut iters, mut fallbacks) = (Vec::new(), 0u64, 0);
-        for inp in cases.iter().take(count) {
-            mpc.reset();
-            if let Ok(d) = mpc.step(inp) {
-                times.push(d.diagnostics.solve_time_us);
-                iters += u64::from(d.diagnostics.iterations);
-                fallbacks += usize::from(d.diagnostics.fallback.is_some());
-            }
+        let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
+        let mut pair = Pair::default();
+        for (k, inp) in cases.iter().take(count).enumerate() {
+            new.reset();
+            old.reset();
+            pair.step(k, &mut new, &mut old, inp);
         }
-        times.sort_by(f64::total_cmp);
-        println!(
-            "{name:<18} {:>7} {:>11.1} {:>11.1} {:>9.1} {:>9}",
-            times.len(),
-            percentile(&times, 0.5),
-            percentile(&times, 0.99),
-            iters as f64 / times.len() as f64,
-            fallbacks
-        );
+        let median = pair.row(&name);
         if p.horizon == 10 {
-            ipopt_ratio(
-                &name,
-                &p,
-                &cases[..100],
-                "Clarabel + polish",
-                percentile(&times, 0.5),
-            );
+            ipopt_ratio(&name, &p, &cases[..100], "the new path", median);
         }
     }
     println!();
@@ -189,43 +275,18 @@ impl Sequence {
     }
 }
 
-/// Per-step solve time over a drive cycle, warm path on vs off, interleaved on the same inputs.
+/// Per-step solve time over a drive cycle (the state moved by the new path's commands), new path
+/// vs old path interleaved on the same inputs.
 fn sequence_report() {
     let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
     let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
-    println!(
-        "\nManhattan cycle ({:.0} s; N > 10: first 300 s), per-step solve time, warm active set on vs off (same inputs)",
+    Pair::header(&format!(
+        "In the loop: Manhattan cycle ({:.0} s; N > 10: first 300 s), per-step solve time, new \
+         path vs old path (Clarabel + polish) on the same inputs, µs; ×: old / new",
         demand.duration()
-    );
-    println!(
-        "{:<16} {:>6} {:>9} {:>11} {:>9} {:>11} {:>9} {:>8} {:>10}",
-        "config",
-        "steps",
-        "warm hit",
-        "median µs",
-        "p99 µs",
-        "cold med µs",
-        "cold p99",
-        "ratio",
-        "max ΔA"
-    );
-    let long = |n: usize| {
-        let mut p = MpcParams::mpc_plus_0p5hz();
-        p.horizon = n;
-        p
-    };
-    for (name, p) in [
-        ("MPC-", MpcParams::mpc_minus()),
-        ("MPC+0.5Hz", MpcParams::mpc_plus_0p5hz()),
-        ("MPC+0.05Hz", MpcParams::mpc_plus_0p05hz()),
-        ("MPC+0.5Hz/N=20", long(20)),
-        ("MPC+0.5Hz/N=50", long(50)),
-        ("MPC+0.5Hz/N=100", long(100)),
-    ] {
-        let mut warm = Mpc::new(p.clone()).expect("preset");
-        let mut cold_p = p.clone();
-        cold_p.solver.warm_active_set = false;
-        let mut cold = Mpc::new(cold_p).expect("preset");
+    ));
+    for (name, p) in configs() {
+        let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
         let mut state = Sequence {
             soc_b: 0.6,
             e_sc_kj: p.limits.c_sc * (0.9 * p.limits.v_sc_max).powi(2) / 2000.0,
@@ -237,41 +298,18 @@ fn sequence_report() {
             demand.duration()
         };
         let steps = (span / p.ts) as usize;
-        let (mut tw, mut tc, mut hits, mut max_diff) = (Vec::new(), Vec::new(), 0, 0.0f64);
+        let mut pair = Pair::default();
         let mut seen = Vec::with_capacity(steps);
         for k in 0..steps {
             let inp = state.input(k as f64 * p.ts, &demand, p.limits.c_sc);
             seen.push(inp);
-            let (a, b) = if k % 2 == 0 {
-                let a = warm.step(&inp).expect("valid input");
-                (a, cold.step(&inp).expect("valid input"))
-            } else {
-                let b = cold.step(&inp).expect("valid input");
-                (warm.step(&inp).expect("valid input"), b)
-            };
-            hits += usize::from(a.diagnostics.path == SolvePath::WarmActiveSet);
-            tw.push(a.diagnostics.solve_time_us);
-            tc.push(b.diagnostics.solve_time_us);
-            max_diff = max_diff
-                .max((a.command.i_b_applied - b.command.i_b_applied).abs())
-                .max((a.command.i_sc - b.command.i_sc).abs());
+            let a = pair.step(k, &mut new, &mut old, &inp);
             state.apply(&p, &inp, &a);
         }
-        tw.sort_by(f64::total_cmp);
-        tc.sort_by(f64::total_cmp);
-        println!(
-            "{name:<16} {steps:>6} {:>8.1}% {:>11.1} {:>9.1} {:>11.1} {:>9.1} {:>8.2} {:>10.1e}",
-            100.0 * hits as f64 / steps as f64,
-            percentile(&tw, 0.5),
-            percentile(&tw, 0.99),
-            percentile(&tc, 0.5),
-            percentile(&tc, 0.99),
-            percentile(&tw, 0.5) / percentile(&tc, 0.5),
-            max_diff
-        );
+        let median = pair.row(&name);
         if p.horizon == 10 {
             let sample: Vec<ControllerInput> = seen.iter().step_by(steps / 100).copied().collect();
-            ipopt_ratio(name, &p, &sample, "the warm path", percentile(&tw, 0.5));
+            ipopt_ratio(&name, &p, &sample, "the new path", median);
         }
     }
     println!();

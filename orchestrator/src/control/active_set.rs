@@ -126,6 +126,11 @@ impl ActiveSet {
 pub struct Failure {
     pub reason: Reject,
     pub repair: Option<Repair>,
+    /// The next set with every violation of the failed side addressed at once, when the
+    /// certificate failed; see [`next_set`].
+    pub next: Option<Box<ActiveSet>>,
+    /// Every violated inequality added at once (primal side of the textbook primal–dual update).
+    pub all_violated: Option<Box<ActiveSet>>,
     pub y: Option<Vec<f64>>,
 }
 
@@ -134,8 +139,35 @@ impl Failure {
         Self {
             reason,
             repair: None,
+            next: None,
+            all_violated: None,
             y: None,
         }
+    }
+}
+
+impl ActiveSet {
+    /// Cold-start guesses from the problem's structure alone, in the order tried. Inside the
+    /// bands the optimum meets the demand exactly at every step but one, which takes the ε
+    /// allowance (in the direction of the demand, usually at step 0), with s = 0; the bounds that
+    /// bind (an I_ex bound, the battery current at the extreme cosine, the SC current where the SC
+    /// alone cannot follow) are then named by the certificates that follow. Second: every step
+    /// pinned, the balance inactive (the first certificate names the step that gains most).
+    pub fn guesses(n: usize, p_demand_kw: f64) -> [Self; 2] {
+        let mut sigma = vec![0; n];
+        sigma[0] = if p_demand_kw < 0.0 { -1 } else { 1 };
+        [
+            Self {
+                sigma,
+                balance: true,
+                ineqs: vec![0],
+            },
+            Self {
+                sigma: vec![0; n],
+                balance: false,
+                ineqs: vec![0],
+            },
+        ]
     }
 }
 
@@ -148,7 +180,12 @@ pub struct Certified {
     pub dependent_rows: u32,
 }
 
-const MAX_NEWTON: u32 = 12;
+const MAX_NEWTON: u32 = 20;
+/// A Newton step may take at most this fraction of the way from an SC energy or I_ex to 0 (the
+/// cost's singularities: λ2/I_ex², p²/E): a step landing next to one would need many more.
+const BOUNDARY_FRACTION: f64 = 0.5;
+/// Smallest fraction of a Newton step tried before the iterate counts as having left the domain.
+const MIN_DAMPING: f64 = 1.0 / 1024.0;
 /// Primal tolerance (A or kW: the variables are O(1..100)).
 const TOL_PRIMAL: f64 = 1e-7;
 /// Dual tolerance, relative to the largest cost-gradient entry (≈ ρ = 1e4 per kW of slack, so
@@ -257,6 +294,7 @@ fn solve_on_rows(
     let mut jac = DMatrix::zeros(m, dim);
     let mut cval = vec![0.0; m];
     let mut lambda = vec![0.0; m];
+    let mut trial = vec![0.0; dim];
     let mut iterations = 0;
     let mut converged = false;
     while iterations < MAX_NEWTON {
@@ -289,15 +327,26 @@ fn solve_on_rows(
         };
         let dy = &t * sol.rows(0, d);
         let step = dy.amax();
-        for j in 0..dim {
-            y[j] += dy[j];
+        // A full step from a poor start (a cold guess) can leave the domain (an SC energy ≤ 0,
+        // I_ex ≤ 0) or land next to its boundary: shorten it to at most half the way there
+        // (then halve it while still outside). Near the solution the full step is taken.
+        let mut alpha = nlp.step_to_boundary(&y, dy.as_slice(), BOUNDARY_FRACTION);
+        loop {
+            for j in 0..dim {
+                trial[j] = y[j] + alpha * dy[j];
+            }
+            pin(&mut trial); // exact already (the map is affine); removes rounding drift
+            if nlp.in_domain(&trial) {
+                break;
+            }
+            alpha *= 0.5;
+            if alpha < MIN_DAMPING {
+                return Err(Failure::plain(Reject::LeftDomain));
+            }
         }
-        pin(&mut y); // exact already (the map is affine); removes rounding drift
+        std::mem::swap(&mut y, &mut trial);
         for r in 0..m {
             lambda[r] = sol[d + r];
-        }
-        if !nlp.in_domain(&y) {
-            return Err(Failure::plain(Reject::LeftDomain));
         }
         let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         if step <= TOL_STEP_REL * scale {
@@ -313,18 +362,22 @@ fn solve_on_rows(
     let residual =
         DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
-    if let Err((reason, repair)) = certify(
-        nlp,
-        set,
-        &rows,
-        &lambda,
-        (&pinned, &etas),
-        &y,
-        nlp.gradient_scale(&grad),
-    ) {
+    let grad_scale = nlp.gradient_scale(&grad);
+    if let Err((reason, repair)) =
+        certify(nlp, set, &rows, &lambda, (&pinned, &etas), &y, grad_scale)
+    {
+        let next = next_set(nlp, set, &rows, &lambda, (&pinned, &etas), &y, grad_scale);
+        let mut all = set.clone();
+        for i in 0..nlp.ineqs.len() {
+            if nlp.ineq_value(i, &y) > TOL_PRIMAL {
+                all.apply(Repair::Add(i));
+            }
+        }
         return Err(Failure {
             reason,
             repair,
+            next: next.map(Box::new),
+            all_violated: (all != *set).then(|| Box::new(all)),
             y: Some(y),
         });
     }
@@ -477,6 +530,57 @@ fn certify(
         Some((_, repair)) => Err((Reject::DualInfeasible, Some(repair))),
         None => Ok(()),
     }
+}
+
+/// The next active set at a solved point that failed its certificate, addressing every violation
+/// of the failed side at once (where [`Repair`] makes the single worst change). Primal side first:
+/// every violated inequality added, the balance added if violated, every step whose mismatch has
+/// the wrong sign pinned. Only if the point is primal feasible, the dual side: every row with a
+/// negative multiplier dropped, the balance dropped if its multiplier is negative, and the one
+/// pinned step with the largest `|η_k| − ν` released (sign of η_k) — with the balance imposed
+/// along, since a released step then takes the ε allowance. Releasing every such step at once
+/// (the textbook primal–dual active-set rule) was measured worse: with ν = 0 it frees every step,
+/// whose unconstrained optimum charges the SC at its limits. Only a certified point is accepted,
+/// so this affects speed only.
+fn next_set(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    rows: &[Row],
+    lambda: &[f64],
+    (pinned, etas): (&[usize], &[f64]),
+    y: &[f64],
+    grad_scale: f64,
+) -> Option<ActiveSet> {
+    let tol_d = TOL_DUAL_REL * grad_scale;
+    let primal_ok = (0..nlp.ineqs.len()).all(|i| nlp.ineq_value(i, y) <= TOL_PRIMAL)
+        && (0..nlp.n)
+            .all(|k| !set.balance || f64::from(set.sigma[k]) * nlp.mismatch(y, k) >= -TOL_PRIMAL)
+        && (0..nlp.n).map(|k| nlp.mismatch(y, k).abs()).sum::<f64>() - y[nlp.s] - nlp.epsilon
+            <= TOL_PRIMAL;
+    if !primal_ok {
+        return None;
+    }
+    let mut next = set.clone();
+    let mut nu = 0.0f64;
+    for (row, &l) in rows.iter().zip(lambda) {
+        match *row {
+            Row::Ineq(i) if l < -tol_d => next.apply(Repair::Drop(i)),
+            Row::Balance if l < -tol_d => next.balance = false,
+            Row::Balance => nu = l.max(0.0),
+            Row::Ineq(_) => {}
+        }
+    }
+    let release = pinned
+        .iter()
+        .zip(etas)
+        .map(|(&k, &eta)| (k, eta, eta.abs() - nu))
+        .filter(|c| c.2 > tol_d)
+        .max_by(|a, b| a.2.total_cmp(&b.2));
+    if let Some((k, eta, _)) = release {
+        next.sigma[k] = sign(eta);
+        next.balance = true;
+    }
+    Some(next)
 }
 
 fn sign(x: f64) -> i8 {

@@ -20,8 +20,13 @@ use super::{
 /// Active-set thresholds of the polish (slack < tau · dual), tried in turn.
 const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
 
-/// Active-set repairs the warm path tries before it hands over to Clarabel.
+/// Active-set repairs of each polish set.
 const MAX_REPAIRS: usize = 3;
+
+/// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
+/// on the structural guess ([`ActiveSet::guess`]) before it hands over to Clarabel.
+const WARM_SOLVES: usize = 4;
+const COLD_SOLVES: usize = 16;
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
@@ -264,7 +269,7 @@ impl Mpc {
         let nlp = Nlp::new(&self.params, &d);
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set)) = self.warm_solve(&nlp)
+            && let Some((cert, set)) = self.warm_solve(&nlp, &d)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
@@ -321,9 +326,42 @@ impl Mpc {
 
     /// The warm path: the previous step's active set from its solution, repaired up to
     /// `MAX_REPAIRS` times along the failed certificates; None if nothing was certified.
-    fn warm_solve(&self, nlp: &Nlp) -> Option<(active_set::Certified, ActiveSet)> {
-        let warm = self.warm.as_ref()?;
-        solve_repaired(nlp, warm.set.clone(), warm.y.clone(), &mut Vec::new()).ok()
+    fn warm_solve(&self, nlp: &Nlp, d: &StepData) -> Option<(active_set::Certified, ActiveSet)> {
+        let mut tried = Vec::new();
+        if let Some(warm) = &self.warm
+            && let Ok(found) = iterate(
+                nlp,
+                warm.set.clone(),
+                warm.y.clone(),
+                WARM_SOLVES,
+                &mut tried,
+            )
+        {
+            return Some(found);
+        }
+        let y0 = self.cold_start(nlp, d);
+        let mut budget = COLD_SOLVES;
+        for guess in ActiveSet::guesses(nlp.n, d.p_demand_kw) {
+            let before = tried.len();
+            if let Ok(found) = iterate(nlp, guess, y0.clone(), budget, &mut tried) {
+                return Some(found);
+            }
+            budget = budget.saturating_sub(tried.len() - before);
+        }
+        None
+    }
+
+    /// The Newton start of the cold guess: the rule-based split's battery current and I_ex (the
+    /// SC powers follow from the pinned mismatches), no slack.
+    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> Vec<f64> {
+        let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
+        let rule = fallback::rule_based(&self.params, d, cos0);
+        let mut y = vec![0.0; nlp.dim];
+        y[0] = rule.i_b_base;
+        if let Some(j) = nlp.iex {
+            y[j] = rule.i_ex_amplitude.max(1e-3);
+        }
+        y
     }
 
     /// Polish Clarabel's solution y0: KKT solves on the active sets read off its complementarity
@@ -342,7 +380,7 @@ impl Mpc {
             if tried.contains(&set) {
                 continue;
             }
-            match solve_repaired(nlp, set, y0.clone(), &mut tried) {
+            match iterate(nlp, set, y0.clone(), 1 + MAX_REPAIRS, &mut tried) {
                 Ok((cert, set)) => {
                     let polish = Polish::Certified {
                         newton_iterations: cert.newton_iterations,
@@ -477,36 +515,55 @@ impl Mpc {
     }
 }
 
-/// A KKT solve on `set` from `y`, repaired up to `MAX_REPAIRS` times along the failed
-/// certificates (each repair adds the most violated row, drops the most negative multiplier, or
-/// pins / releases a mismatch sign, and restarts from the last Newton iterate). Sets already in
-/// `tried` are not solved again; every set solved is added to it. On failure, the first reason.
+/// KKT solves from `set` (Newton from `y`), at most `budget` of them, each failed certificate
+/// changing the set: first to the primal–dual update (every violation at once), else, if that set
+/// was tried already, by the single worst repair (add the most violated row, drop the most
+/// negative multiplier, pin / release a mismatch sign), restarting from the last Newton iterate.
+/// Sets in `tried` are not solved again; every set solved is added to it. Only a certified point
+/// is returned; on failure, the first reason.
 ///
 /// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
 /// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at
 /// tolerance 1e-8 can stop 1e-2 A inside the bound, with slack and dual of the same size, so no
 /// complementarity threshold marks the row active; the certificate then names it and one repair
 /// certifies the optimum (seeds 18 and 20 of the optimality tests).
-fn solve_repaired(
+fn iterate(
     nlp: &Nlp,
-    mut set: ActiveSet,
-    mut y: Vec<f64>,
+    set: ActiveSet,
+    y: Vec<f64>,
+    budget: usize,
     tried: &mut Vec<ActiveSet>,
 ) -> Result<(active_set::Certified, ActiveSet), Reject> {
     let mut first = None;
-    for _ in 0..=MAX_REPAIRS {
-        if tried.contains(&set) {
+    // Depth first: the preferred change is tried next; the alternatives are kept for when a
+    // branch ends without a suggestion (Newton failed, nothing left to repair).
+    let mut stack = vec![(set, y)];
+    let mut solves = 0;
+    while let Some((set, y)) = stack.pop() {
+        if solves == budget {
             break;
         }
+        if tried.contains(&set) {
+            continue;
+        }
         tried.push(set.clone());
+        solves += 1;
         match active_set::solve(nlp, &set, &y) {
             Ok(cert) => return Ok((cert, set)),
             Err(failure) => {
                 first.get_or_insert(failure.reason);
-                let Some(repair) = failure.repair else { break };
-                set.apply(repair);
-                if let Some(last) = failure.y {
-                    y = last;
+                let y = failure.y.unwrap_or(y);
+                let single = failure.repair.map(|r| {
+                    let mut s = set.clone();
+                    s.apply(r);
+                    s
+                });
+                // pushed in reverse order of preference
+                let (all, next) = (failure.all_violated.map(|s| *s), failure.next.map(|s| *s));
+                for next in [all, single, next].into_iter().flatten() {
+                    if !tried.contains(&next) {
+                        stack.push((next, y.clone()));
+                    }
                 }
             }
         }

@@ -212,6 +212,27 @@ impl Nlp {
         self.iex.is_none_or(|j| y[j] > 0.0) && y.iter().all(|v| v.is_finite())
     }
 
+    /// The largest α ≤ 1 with every SC energy E_k and I_ex (optimised) at y + α dy at least
+    /// `1 − fraction` of its value at y (y in the domain): a fraction-to-the-boundary rule.
+    pub fn step_to_boundary(&self, y: &[f64], dy: &[f64], fraction: f64) -> f64 {
+        let mut alpha = 1.0f64;
+        let mut limit = |q: f64, dq: f64| {
+            if dq < 0.0 {
+                alpha = alpha.min(fraction * q / -dq);
+            }
+        };
+        let (mut e, mut de) = (self.e0, 0.0);
+        for k in 0..self.n {
+            e -= self.ts * y[self.p0 + k];
+            de -= self.ts * dy[self.p0 + k];
+            limit(e, de);
+        }
+        if let Some(j) = self.iex {
+            limit(y[j], dy[j]);
+        }
+        alpha
+    }
+
     /// Power mismatch m_k = P_d − V_b (i_b + I_ex c_k) / 1000 − p_k (kW).
     pub fn mismatch(&self, y: &[f64], k: usize) -> f64 {
         self.p_d - self.kb * (y[0] + self.i_ex(y) * self.c[k]) - y[self.p0 + k]
