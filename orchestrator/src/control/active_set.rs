@@ -126,8 +126,8 @@ impl ActiveSet {
 pub struct Failure {
     pub reason: Reject,
     pub repair: Option<Repair>,
-    /// The next set with every violation of the failed side addressed at once, when the
-    /// certificate failed; see [`next_set`].
+    /// The dual-side update (every wrong-signed multiplier addressed at once), when the point
+    /// was primal feasible; see [`next_set`].
     pub next: Option<Box<ActiveSet>>,
     /// Every violated inequality added at once (primal side of the textbook primal–dual update).
     pub all_violated: Option<Box<ActiveSet>>,
@@ -255,6 +255,7 @@ fn solve_on_rows(
             }
         }
     }
+    let t_cols = sparse_columns(&t);
     let all_rows = set.ineqs.len() + usize::from(set.balance);
     let rows = independent.unwrap_or_else(|| {
         let mut rows = Vec::with_capacity(all_rows);
@@ -302,9 +303,7 @@ fn solve_on_rows(
         nlp.cost_derivatives(&y, &mut grad, &mut hess);
         // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
         fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
-        let h_u = t.transpose() * &hess * &t;
-        let j_u = &jac * &t;
-        let g_u = t.transpose() * DVector::from_column_slice(&grad);
+        let (h_u, j_u, g_u) = reduce(&t_cols, &hess, &jac, &grad);
         let mut kkt = DMatrix::zeros(d + m, d + m);
         kkt.view_mut((0, 0), (d, d)).copy_from(&h_u);
         kkt.view_mut((d, 0), (m, d)).copy_from(&j_u);
@@ -325,12 +324,17 @@ fn solve_on_rows(
         let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
             return singular(&y);
         };
-        let dy = &t * sol.rows(0, d);
-        let step = dy.amax();
+        let mut dy = vec![0.0; dim];
+        for (col, u) in t_cols.iter().zip(sol.iter()) {
+            for &(r, v) in col {
+                dy[r] += v * u;
+            }
+        }
+        let step = dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         // A full step from a poor start (a cold guess) can leave the domain (an SC energy ≤ 0,
         // I_ex ≤ 0) or land next to its boundary: shorten it to at most half the way there
         // (then halve it while still outside). Near the solution the full step is taken.
-        let mut alpha = nlp.step_to_boundary(&y, dy.as_slice(), BOUNDARY_FRACTION);
+        let mut alpha = nlp.step_to_boundary(&y, &dy, BOUNDARY_FRACTION);
         loop {
             for j in 0..dim {
                 trial[j] = y[j] + alpha * dy[j];
@@ -357,21 +361,33 @@ fn solve_on_rows(
     if !converged {
         return Err(Failure::plain(Reject::NoConvergence));
     }
-    nlp.cost_derivatives(&y, &mut grad, &mut hess);
-    fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
+    // The certificate needs gradients only (λ = 0 adds no curvature to the scratch Hessian).
+    nlp.cost_gradient(&y, &mut grad);
+    let zeros = vec![0.0; m];
+    fill_rows(nlp, set, &rows, &y, &zeros, &mut jac, &mut cval, &mut hess);
     let residual =
         DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
     let grad_scale = nlp.gradient_scale(&grad);
-    if let Err((reason, repair)) =
-        certify(nlp, set, &rows, &lambda, (&pinned, &etas), &y, grad_scale)
-    {
-        let next = next_set(nlp, set, &rows, &lambda, (&pinned, &etas), &y, grad_scale);
+    // g_i(y) of every inequality, once (the SC band rows are O(N) each).
+    let values: Vec<f64> = (0..nlp.ineqs.len())
+        .map(|i| nlp.ineq_value(i, &y))
+        .collect();
+    if let Err((reason, repair)) = certify(
+        nlp,
+        set,
+        &rows,
+        &lambda,
+        (&pinned, &etas),
+        (&y, &values),
+        grad_scale,
+    ) {
+        // the dual-side update needs a primal feasible point: certify checks primal first
+        let next = (reason == Reject::DualInfeasible)
+            .then(|| next_set(set, &rows, &lambda, (&pinned, &etas), grad_scale));
         let mut all = set.clone();
-        for i in 0..nlp.ineqs.len() {
-            if nlp.ineq_value(i, &y) > TOL_PRIMAL {
-                all.apply(Repair::Add(i));
-            }
+        for (i, _) in values.iter().enumerate().filter(|(_, g)| **g > TOL_PRIMAL) {
+            all.apply(Repair::Add(i));
         }
         return Err(Failure {
             reason,
@@ -386,6 +402,49 @@ fn solve_on_rows(
         newton_iterations: iterations,
         dependent_rows: (all_rows - m) as u32,
     })
+}
+
+/// The nonzeros `(row, value)` of each column of T.
+fn sparse_columns(t: &DMatrix<f64>) -> Vec<Vec<(usize, f64)>> {
+    t.column_iter()
+        .map(|c| {
+            c.iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(r, v)| (r, *v))
+                .collect()
+        })
+        .collect()
+}
+
+/// `TᵀHT`, `JT`, `Tᵀg` with T given by its sparse columns: T is the identity on the free
+/// variables plus the pinned SC powers' dependence on i_b and I_ex (at most 3 nonzeros per
+/// column, 2 more per pinned step), so this costs O(dim · nnz(T)) where the dense product cost
+/// O(d · dim²), the bulk of a KKT solve at N = 100.
+fn reduce(
+    t_cols: &[Vec<(usize, f64)>],
+    hess: &DMatrix<f64>,
+    jac: &DMatrix<f64>,
+    grad: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>, DVector<f64>) {
+    let (dim, d, m) = (hess.nrows(), t_cols.len(), jac.nrows());
+    let mut ht = DMatrix::zeros(dim, d);
+    let mut j_u = DMatrix::zeros(m, d);
+    let mut g_u = DVector::zeros(d);
+    for (c, col) in t_cols.iter().enumerate() {
+        for &(r, v) in col {
+            ht.column_mut(c).axpy(v, &hess.column(r), 1.0);
+            j_u.column_mut(c).axpy(v, &jac.column(r), 1.0);
+            g_u[c] += v * grad[r];
+        }
+    }
+    let mut h_u = DMatrix::zeros(d, d);
+    for (c1, col) in t_cols.iter().enumerate() {
+        for c2 in 0..d {
+            h_u[(c1, c2)] = col.iter().map(|&(r, v)| v * ht[(r, c2)]).sum();
+        }
+    }
+    (h_u, j_u, g_u)
 }
 
 /// The rows whose gradients in the free variables u (`y = T u`, at y) are independent of the
@@ -477,14 +536,16 @@ fn certify(
     rows: &[Row],
     lambda: &[f64],
     (pinned, etas): (&[usize], &[f64]),
-    y: &[f64],
+    (y, values): (&[f64], &[f64]),
     grad_scale: f64,
 ) -> Result<(), (Reject, Option<Repair>)> {
     let tol_d = TOL_DUAL_REL * grad_scale;
     let primal = |repair| Err((Reject::PrimalInfeasible, repair));
     // Primal: every inequality, the L1 balance, and the mismatch signs the active set assumed.
-    let worst = (0..nlp.ineqs.len())
-        .map(|i| (i, nlp.ineq_value(i, y)))
+    let worst = values
+        .iter()
+        .copied()
+        .enumerate()
         .fold((0, f64::MIN), |w, c| if c.1 > w.1 { c } else { w });
     if worst.1 > TOL_PRIMAL {
         // A violated row of the set was dropped as dependent: the set's equalities are
@@ -532,34 +593,23 @@ fn certify(
     }
 }
 
-/// The next active set at a solved point that failed its certificate, addressing every violation
-/// of the failed side at once (where [`Repair`] makes the single worst change). Primal side first:
-/// every violated inequality added, the balance added if violated, every step whose mismatch has
-/// the wrong sign pinned. Only if the point is primal feasible, the dual side: every row with a
-/// negative multiplier dropped, the balance dropped if its multiplier is negative, and the one
-/// pinned step with the largest `|η_k| − ν` released (sign of η_k) — with the balance imposed
-/// along, since a released step then takes the ε allowance. Releasing every such step at once
-/// (the textbook primal–dual active-set rule) was measured worse: with ν = 0 it frees every step,
-/// whose unconstrained optimum charges the SC at its limits. Only a certified point is accepted,
-/// so this affects speed only.
+/// The dual-side update at a primal feasible point that failed its certificate (a multiplier of
+/// the wrong sign), every violation addressed at once where [`Repair`] makes the single worst
+/// change: every row with a negative multiplier dropped, the balance dropped if its multiplier is
+/// negative, and the one pinned step with the largest `|η_k| − ν` released (sign of η_k), with
+/// the balance imposed along, since a released step then takes the ε allowance. Releasing every
+/// such step at once (the textbook primal–dual active-set rule) was measured worse: with ν = 0
+/// it frees every step, whose unconstrained optimum charges the SC at its limits; on the primal
+/// side, adding every violated row at once is kept as an alternative only (one added bound often
+/// removes the other violations). Only a certified point is accepted, so this affects speed only.
 fn next_set(
-    nlp: &Nlp,
     set: &ActiveSet,
     rows: &[Row],
     lambda: &[f64],
     (pinned, etas): (&[usize], &[f64]),
-    y: &[f64],
     grad_scale: f64,
-) -> Option<ActiveSet> {
+) -> ActiveSet {
     let tol_d = TOL_DUAL_REL * grad_scale;
-    let primal_ok = (0..nlp.ineqs.len()).all(|i| nlp.ineq_value(i, y) <= TOL_PRIMAL)
-        && (0..nlp.n)
-            .all(|k| !set.balance || f64::from(set.sigma[k]) * nlp.mismatch(y, k) >= -TOL_PRIMAL)
-        && (0..nlp.n).map(|k| nlp.mismatch(y, k).abs()).sum::<f64>() - y[nlp.s] - nlp.epsilon
-            <= TOL_PRIMAL;
-    if !primal_ok {
-        return None;
-    }
     let mut next = set.clone();
     let mut nu = 0.0f64;
     for (row, &l) in rows.iter().zip(lambda) {
@@ -580,7 +630,7 @@ fn next_set(
         next.sigma[k] = sign(eta);
         next.balance = true;
     }
-    Some(next)
+    next
 }
 
 fn sign(x: f64) -> i8 {

@@ -515,12 +515,14 @@ impl Mpc {
     }
 }
 
-/// KKT solves from `set` (Newton from `y`), at most `budget` of them, each failed certificate
-/// changing the set: first to the primal–dual update (every violation at once), else, if that set
-/// was tried already, by the single worst repair (add the most violated row, drop the most
-/// negative multiplier, pin / release a mismatch sign), restarting from the last Newton iterate.
-/// Sets in `tried` are not solved again; every set solved is added to it. Only a certified point
-/// is returned; on failure, the first reason.
+/// KKT solves from `set` (Newton from `y`), at most `budget` of them, depth first along the
+/// failed certificates: each failure suggests, in order of preference, the dual-side update (a
+/// multiplier of the wrong sign: `active_set::next_set`), the single worst repair (add the most
+/// violated row, drop the most negative multiplier, pin / release a mismatch sign), and every
+/// violated row added at once; the first not tried yet is solved next (from the last Newton
+/// iterate), the others when a branch ends without a suggestion (Newton failed). Sets in `tried`
+/// are not solved again; every set solved is added to it. Only a certified point is returned;
+/// on failure, the first reason.
 ///
 /// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
 /// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at

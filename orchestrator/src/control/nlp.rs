@@ -273,29 +273,49 @@ impl Nlp {
 
     /// Gradient and Hessian of the cost at y (overwritten); y must be in the domain.
     pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
+        self.derivatives(y, grad, Some(hess));
+    }
+
+    /// The gradient alone (the certificate needs no Hessian: at N = 100 the dense Hessian is
+    /// most of the cost of a call).
+    pub fn cost_gradient(&self, y: &[f64], grad: &mut [f64]) {
+        self.derivatives(y, grad, None);
+    }
+
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: Option<&mut DMatrix<f64>>) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
+        let want = hess.is_some();
+        let mut none = DMatrix::zeros(0, 0);
+        let hess = hess.unwrap_or(&mut none);
         grad.fill(0.0);
-        hess.fill(0.0);
+        hess.as_mut_slice().fill(0.0); // contiguous (nalgebra's fill walks it element-wise)
         // Battery loss R̂_s Σ (i_b + I_ex c_k)².
         let ie = self.i_ex(y);
         for &ck in &self.c {
             let ik = y[0] + ie * ck;
             grad[0] += 2.0 * self.r_s * ik;
-            hess[(0, 0)] += 2.0 * self.r_s;
             if let Some(j) = self.iex {
                 grad[j] += 2.0 * self.r_s * ik * ck;
-                hess[(0, j)] += 2.0 * self.r_s * ck;
-                hess[(j, j)] += 2.0 * self.r_s * ck * ck;
             }
         }
         if let Some(j) = self.iex {
-            hess[(j, 0)] = hess[(0, j)];
             grad[j] += -2.0 * self.n_lambda2 / ie.powi(3);
-            hess[(j, j)] += 6.0 * self.n_lambda2 / ie.powi(4);
         }
         // Step-0 SC loss.
         grad[p0] += 2.0 * self.beta0 * y[p0];
-        hess[(p0, p0)] += 2.0 * self.beta0;
+        if want {
+            hess[(0, 0)] += 2.0 * self.r_s * n as f64;
+            if let Some(j) = self.iex {
+                let (sc, sc2) = self
+                    .c
+                    .iter()
+                    .fold((0.0, 0.0), |(a, b), ck| (a + ck, b + ck * ck));
+                hess[(0, j)] += 2.0 * self.r_s * sc;
+                hess[(j, 0)] = hess[(0, j)];
+                hess[(j, j)] += 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
+            }
+            hess[(p0, p0)] += 2.0 * self.beta0;
+        }
         // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N.
         // d_e[k−1] = ∂J/∂E_k, dd_e[k−1] = ∂²J/∂E_k² (through h and g).
         let mut d_e = vec![0.0; n];
@@ -310,14 +330,16 @@ impl Nlp {
                 let pk = y[p0 + k];
                 let a = self.alpha;
                 grad[p0 + k] += 2.0 * a * pk / e;
-                hess[(p0 + k, p0 + k)] += 2.0 * a / e;
                 d_e[k - 1] += -a * pk * pk / (e * e);
                 dd_e[k - 1] += 2.0 * a * pk * pk / e.powi(3);
-                // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
-                let cross = -2.0 * a * pk / (e * e) * (-ts);
-                for jdx in 0..k {
-                    hess[(p0 + k, p0 + jdx)] += cross;
-                    hess[(p0 + jdx, p0 + k)] += cross;
+                if want {
+                    hess[(p0 + k, p0 + k)] += 2.0 * a / e;
+                    // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
+                    let cross = -2.0 * a * pk / (e * e) * (-ts);
+                    for jdx in 0..k {
+                        hess[(p0 + k, p0 + jdx)] += cross;
+                        hess[(p0 + jdx, p0 + k)] += cross;
+                    }
                 }
             }
         }
@@ -331,10 +353,14 @@ impl Nlp {
             suffix_d += d_e[j]; // E_{j+1} depends on p_j
             grad[p0 + j] += -ts * suffix_d;
         }
-        for j in 0..n {
-            for l in 0..n {
-                // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l).
-                hess[(p0 + j, p0 + l)] += ts * ts * suffix_dd[j.max(l)];
+        let dim = hess.nrows();
+        for l in (0..n).filter(|_| want) {
+            // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l);
+            // column p0 + l, rows p0 .. p0 + n, as a slice (column-major storage).
+            let start = (p0 + l) * dim + p0;
+            let col = &mut hess.as_mut_slice()[start..start + n];
+            for (j, h) in col.iter_mut().enumerate() {
+                *h += ts * ts * suffix_dd[j.max(l)];
             }
         }
         grad[self.s] += self.rho;
@@ -386,9 +412,11 @@ impl Nlp {
                 }
                 if weight != 0.0 {
                     let h = weight * scale * ddv * self.ts * self.ts;
-                    for j in 0..k {
-                        for l in 0..k {
-                            hess[(self.p0 + j, self.p0 + l)] += h;
+                    let dim = hess.nrows();
+                    for l in 0..k {
+                        let start = (self.p0 + l) * dim + self.p0;
+                        for v in &mut hess.as_mut_slice()[start..start + k] {
+                            *v += h;
                         }
                     }
                 }
