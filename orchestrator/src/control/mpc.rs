@@ -26,7 +26,7 @@ const MAX_REPAIRS: usize = 3;
 /// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
 /// on the structural guess ([`ActiveSet::guess`]) before it hands over to Clarabel.
 const WARM_SOLVES: usize = 4;
-const COLD_SOLVES: usize = 16;
+const COLD_SOLVES: usize = 24;
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
