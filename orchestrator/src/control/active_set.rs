@@ -153,9 +153,19 @@ impl ActiveSet {
     /// bind (an I_ex bound, the battery current at the extreme cosine, the SC current where the SC
     /// alone cannot follow) are then named by the certificates that follow. Second: every step
     /// pinned, the balance inactive (the first certificate names the step that gains most).
-    pub fn guesses(n: usize, p_demand_kw: f64) -> [Self; 2] {
+    /// Third, for a demand beyond what the HESS can serve (the peaks of a drive cycle): every
+    /// step short in the direction of the demand, slack positive, the battery and the SC at
+    /// their current limits at every step (the dual-side update then drops the rows that do not
+    /// bind, all at once).
+    pub fn guesses(nlp: &Nlp, p_demand_kw: f64) -> [Self; 3] {
+        let n = nlp.n;
+        let dir: i8 = if p_demand_kw < 0.0 { -1 } else { 1 };
         let mut sigma = vec![0; n];
-        sigma[0] = if p_demand_kw < 0.0 { -1 } else { 1 };
+        sigma[0] = dir;
+        let upper = dir > 0;
+        let mut saturated: Vec<usize> = nlp.sc_current_rows(upper).collect();
+        saturated.push(nlp.battery_current_row(upper));
+        saturated.sort_unstable();
         [
             Self {
                 sigma,
@@ -166,6 +176,11 @@ impl ActiveSet {
                 sigma: vec![0; n],
                 balance: false,
                 ineqs: vec![0],
+            },
+            Self {
+                sigma: vec![dir; n],
+                balance: true,
+                ineqs: saturated,
             },
         ]
     }

@@ -341,7 +341,7 @@ impl Mpc {
         }
         let y0 = self.cold_start(nlp, d);
         let mut budget = COLD_SOLVES;
-        for guess in ActiveSet::guesses(nlp.n, d.p_demand_kw) {
+        for guess in ActiveSet::guesses(nlp, d.p_demand_kw) {
             let before = tried.len();
             if let Ok(found) = iterate(nlp, guess, y0.clone(), budget, &mut tried) {
                 return Some(found);

@@ -212,6 +212,18 @@ impl Nlp {
         self.iex.is_none_or(|j| y[j] > 0.0) && y.iter().all(|v| v.is_finite())
     }
 
+    /// Indices in [`Nlp::ineqs`] of the SC current bounds of steps 0..N−1, upper (discharge) or
+    /// lower (order of `Nlp::new`: s ≥ 0, 2N SC band rows, step 0's two, then two per step).
+    pub fn sc_current_rows(&self, upper: bool) -> impl Iterator<Item = usize> {
+        let first = 2 * self.n + if upper { 1 } else { 2 };
+        (0..self.n).map(move |k| first + 2 * k)
+    }
+
+    /// Index in [`Nlp::ineqs`] of the battery current bound at the extreme cosine.
+    pub fn battery_current_row(&self, upper: bool) -> usize {
+        4 * self.n + if upper { 1 } else { 2 }
+    }
+
     /// The largest α ≤ 1 with every SC energy E_k and I_ex (optimised) at y + α dy at least
     /// `1 − fraction` of its value at y (y in the domain): a fraction-to-the-boundary rule.
     pub fn step_to_boundary(&self, y: &[f64], dy: &[f64], fraction: f64) -> f64 {
@@ -488,6 +500,31 @@ mod tests {
                 "{ours} vs {}",
                 plan.objective
             );
+        }
+    }
+
+    /// The row indices the cold guesses use name the rows they mean.
+    #[test]
+    fn current_row_indices() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (nlp, _) = setup(&prm);
+            for upper in [true, false] {
+                for (k, i) in nlp.sc_current_rows(upper).enumerate() {
+                    match &nlp.ineqs[i] {
+                        Ineq::ScCurrent {
+                            k: kk, upper: u, ..
+                        } => assert!(*kk == k && *u == upper),
+                        Ineq::Linear { a, .. } => {
+                            assert_eq!(k, 0);
+                            assert_eq!(a, &vec![(nlp.p0, if upper { 1.0 } else { -1.0 })]);
+                        }
+                    }
+                }
+                let Ineq::Linear { a, .. } = &nlp.ineqs[nlp.battery_current_row(upper)] else {
+                    panic!("battery row");
+                };
+                assert_eq!(a[0], (0, if upper { 1.0 } else { -1.0 }));
+            }
         }
     }
 
