@@ -24,9 +24,15 @@ const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
 const MAX_REPAIRS: usize = 3;
 
 /// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
-/// on the structural guess ([`ActiveSet::guess`]) before it hands over to Clarabel.
+/// on the structural guesses ([`ActiveSet::guesses`]) before it hands over to Clarabel.
 const WARM_SOLVES: usize = 4;
 const COLD_SOLVES: usize = 24;
+/// The cold guesses are tried up to this horizon only. Above it they pay off too rarely: a solve
+/// costs O(N²) and far more with many active rows (the saturated guess at N = 100 has 101, a
+/// dense LU of ≈ 200 rows per Newton step); measured at N = 50 / 100 (`benches/mpc.rs`, cold)
+/// Clarabel was still needed on 53–81 % of instances, the median no better than Clarabel +
+/// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
+const COLD_MAX_HORIZON: usize = 20;
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
@@ -340,6 +346,9 @@ impl Mpc {
             return Some(found);
         }
         let y0 = self.cold_start(nlp, d);
+        if nlp.n > COLD_MAX_HORIZON {
+            return None;
+        }
         let mut budget = COLD_SOLVES;
         for guess in ActiveSet::guesses(nlp, d.p_demand_kw) {
             let before = tried.len();
