@@ -1,8 +1,9 @@
-//! The active-set path (previous step's set, else the structural guess, Clarabel only when neither
-//! certifies) returns the same optimum as Clarabel + polish on every step (`warm_active_set =
-//! false`): on random instances in and out of the bands, cold (memory reset) and along a drive
-//! cycle, for every preset and N = 10 and 30. Both answers are certified by the KKT check, so they
-//! are the same point up to the certificate's tolerances; 1e-6 A is asserted. Never a time.
+//! The active-set path (previous step's set, else the structural guesses, Clarabel only when
+//! neither certifies) returns the same optimum as Clarabel + polish on every step
+//! (`warm_active_set = false`): on random instances in and out of the bands, cold (memory reset)
+//! and along a drive cycle, for every preset and N = 10 and 20 (the cold guesses run up to
+//! N = 20). Both answers are certified by the KKT check, so they are the same point up to the
+//! certificate's tolerances; 1e-6 A is asserted. Never a time.
 
 #[path = "../../tests/src/seed.rs"]
 mod seed;
@@ -99,7 +100,7 @@ fn assert_same(name: &str, inp: &ControllerInput, new: &Decision, old: &Decision
 fn cold_solves_match_clarabel_and_polish() {
     let seed = seed::test_seed("cold_solves_match_clarabel_and_polish", 21);
     let mut rng = Rng(seed);
-    for n in [10, 30] {
+    for n in [10, 20] {
         for (name, p) in presets(n) {
             let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
             let count = if n == 10 { 200 } else { 60 };
@@ -125,7 +126,7 @@ fn drive_cycle_steps_match_clarabel_and_polish() {
     let mut rng = Rng(seed);
     let cycle = DriveCycle::load("manhattan").expect("built-in cycle");
     let demand = DemandProfile::new(&Vehicle::default(), &cycle, 1);
-    for n in [10, 30] {
+    for n in [10, 20] {
         for (name, p) in presets(n) {
             let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
             // a random start and r_s_hat, the state then moved by the commands (the MPC's model)
