@@ -212,6 +212,39 @@ impl Nlp {
         self.iex.is_none_or(|j| y[j] > 0.0) && y.iter().all(|v| v.is_finite())
     }
 
+    /// Indices in [`Nlp::ineqs`] of the SC current bounds of steps 0..N−1, upper (discharge) or
+    /// lower (order of `Nlp::new`: s ≥ 0, 2N SC band rows, step 0's two, then two per step).
+    pub fn sc_current_rows(&self, upper: bool) -> impl Iterator<Item = usize> {
+        let first = 2 * self.n + if upper { 1 } else { 2 };
+        (0..self.n).map(move |k| first + 2 * k)
+    }
+
+    /// Index in [`Nlp::ineqs`] of the battery current bound at the extreme cosine.
+    pub fn battery_current_row(&self, upper: bool) -> usize {
+        4 * self.n + if upper { 1 } else { 2 }
+    }
+
+    /// The largest α ≤ 1 with every SC energy E_k and I_ex (optimised) at y + α dy at least
+    /// `1 − fraction` of its value at y (y in the domain): a fraction-to-the-boundary rule.
+    pub fn step_to_boundary(&self, y: &[f64], dy: &[f64], fraction: f64) -> f64 {
+        let mut alpha = 1.0f64;
+        let mut limit = |q: f64, dq: f64| {
+            if dq < 0.0 {
+                alpha = alpha.min(fraction * q / -dq);
+            }
+        };
+        let (mut e, mut de) = (self.e0, 0.0);
+        for k in 0..self.n {
+            e -= self.ts * y[self.p0 + k];
+            de -= self.ts * dy[self.p0 + k];
+            limit(e, de);
+        }
+        if let Some(j) = self.iex {
+            limit(y[j], dy[j]);
+        }
+        alpha
+    }
+
     /// Power mismatch m_k = P_d − V_b (i_b + I_ex c_k) / 1000 − p_k (kW).
     pub fn mismatch(&self, y: &[f64], k: usize) -> f64 {
         self.p_d - self.kb * (y[0] + self.i_ex(y) * self.c[k]) - y[self.p0 + k]
@@ -252,29 +285,49 @@ impl Nlp {
 
     /// Gradient and Hessian of the cost at y (overwritten); y must be in the domain.
     pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
+        self.derivatives(y, grad, Some(hess));
+    }
+
+    /// The gradient alone (the certificate needs no Hessian: at N = 100 the dense Hessian is
+    /// most of the cost of a call).
+    pub fn cost_gradient(&self, y: &[f64], grad: &mut [f64]) {
+        self.derivatives(y, grad, None);
+    }
+
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: Option<&mut DMatrix<f64>>) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
+        let want = hess.is_some();
+        let mut none = DMatrix::zeros(0, 0);
+        let hess = hess.unwrap_or(&mut none);
         grad.fill(0.0);
-        hess.fill(0.0);
+        hess.as_mut_slice().fill(0.0); // contiguous (nalgebra's fill walks it element-wise)
         // Battery loss R̂_s Σ (i_b + I_ex c_k)².
         let ie = self.i_ex(y);
         for &ck in &self.c {
             let ik = y[0] + ie * ck;
             grad[0] += 2.0 * self.r_s * ik;
-            hess[(0, 0)] += 2.0 * self.r_s;
             if let Some(j) = self.iex {
                 grad[j] += 2.0 * self.r_s * ik * ck;
-                hess[(0, j)] += 2.0 * self.r_s * ck;
-                hess[(j, j)] += 2.0 * self.r_s * ck * ck;
             }
         }
         if let Some(j) = self.iex {
-            hess[(j, 0)] = hess[(0, j)];
             grad[j] += -2.0 * self.n_lambda2 / ie.powi(3);
-            hess[(j, j)] += 6.0 * self.n_lambda2 / ie.powi(4);
         }
         // Step-0 SC loss.
         grad[p0] += 2.0 * self.beta0 * y[p0];
-        hess[(p0, p0)] += 2.0 * self.beta0;
+        if want {
+            hess[(0, 0)] += 2.0 * self.r_s * n as f64;
+            if let Some(j) = self.iex {
+                let (sc, sc2) = self
+                    .c
+                    .iter()
+                    .fold((0.0, 0.0), |(a, b), ck| (a + ck, b + ck * ck));
+                hess[(0, j)] += 2.0 * self.r_s * sc;
+                hess[(j, 0)] = hess[(0, j)];
+                hess[(j, j)] += 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
+            }
+            hess[(p0, p0)] += 2.0 * self.beta0;
+        }
         // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N.
         // d_e[k−1] = ∂J/∂E_k, dd_e[k−1] = ∂²J/∂E_k² (through h and g).
         let mut d_e = vec![0.0; n];
@@ -289,14 +342,16 @@ impl Nlp {
                 let pk = y[p0 + k];
                 let a = self.alpha;
                 grad[p0 + k] += 2.0 * a * pk / e;
-                hess[(p0 + k, p0 + k)] += 2.0 * a / e;
                 d_e[k - 1] += -a * pk * pk / (e * e);
                 dd_e[k - 1] += 2.0 * a * pk * pk / e.powi(3);
-                // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
-                let cross = -2.0 * a * pk / (e * e) * (-ts);
-                for jdx in 0..k {
-                    hess[(p0 + k, p0 + jdx)] += cross;
-                    hess[(p0 + jdx, p0 + k)] += cross;
+                if want {
+                    hess[(p0 + k, p0 + k)] += 2.0 * a / e;
+                    // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
+                    let cross = -2.0 * a * pk / (e * e) * (-ts);
+                    for jdx in 0..k {
+                        hess[(p0 + k, p0 + jdx)] += cross;
+                        hess[(p0 + jdx, p0 + k)] += cross;
+                    }
                 }
             }
         }
@@ -310,10 +365,14 @@ impl Nlp {
             suffix_d += d_e[j]; // E_{j+1} depends on p_j
             grad[p0 + j] += -ts * suffix_d;
         }
-        for j in 0..n {
-            for l in 0..n {
-                // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l).
-                hess[(p0 + j, p0 + l)] += ts * ts * suffix_dd[j.max(l)];
+        let dim = hess.nrows();
+        for l in (0..n).filter(|_| want) {
+            // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l);
+            // column p0 + l, rows p0 .. p0 + n, as a slice (column-major storage).
+            let start = (p0 + l) * dim + p0;
+            let col = &mut hess.as_mut_slice()[start..start + n];
+            for (j, h) in col.iter_mut().enumerate() {
+                *h += ts * ts * suffix_dd[j.max(l)];
             }
         }
         grad[self.s] += self.rho;
@@ -365,9 +424,11 @@ impl Nlp {
                 }
                 if weight != 0.0 {
                     let h = weight * scale * ddv * self.ts * self.ts;
-                    for j in 0..k {
-                        for l in 0..k {
-                            hess[(self.p0 + j, self.p0 + l)] += h;
+                    let dim = hess.nrows();
+                    for l in 0..k {
+                        let start = (self.p0 + l) * dim + self.p0;
+                        for v in &mut hess.as_mut_slice()[start..start + k] {
+                            *v += h;
                         }
                     }
                 }
@@ -439,6 +500,31 @@ mod tests {
                 "{ours} vs {}",
                 plan.objective
             );
+        }
+    }
+
+    /// The row indices the cold guesses use name the rows they mean.
+    #[test]
+    fn current_row_indices() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (nlp, _) = setup(&prm);
+            for upper in [true, false] {
+                for (k, i) in nlp.sc_current_rows(upper).enumerate() {
+                    match &nlp.ineqs[i] {
+                        Ineq::ScCurrent {
+                            k: kk, upper: u, ..
+                        } => assert!(*kk == k && *u == upper),
+                        Ineq::Linear { a, .. } => {
+                            assert_eq!(k, 0);
+                            assert_eq!(a, &vec![(nlp.p0, if upper { 1.0 } else { -1.0 })]);
+                        }
+                    }
+                }
+                let Ineq::Linear { a, .. } = &nlp.ineqs[nlp.battery_current_row(upper)] else {
+                    panic!("battery row");
+                };
+                assert_eq!(a[0], (0, if upper { 1.0 } else { -1.0 }));
+            }
         }
     }
 
