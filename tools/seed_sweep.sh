@@ -20,6 +20,7 @@ TESTS=(
   "orchestrator fmi_hostile the_parser_survives_arbitrary_and_mutated_text"
   "orchestrator mpc_behaviour constraints_hold_at_the_solution"
   "orchestrator mpc_optimality ''"
+  "orchestrator mpc_active_set ''"
   "orchestrator --lib control::mpc::tests::a_certified_point_is_the_optimum_whatever_the_active_set"
 )
 

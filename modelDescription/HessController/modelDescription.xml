@@ -144,7 +144,7 @@
       <Integer/>
     </ScalarVariable>
     <!-- index 26 -->
-    <ScalarVariable name="solve_path" valueReference="203" description="Solve path: 0 none, 1 warm active set (certified), 2 Clarabel" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="solve_path" valueReference="203" description="Solve path: 0 none, 1 warm active set (certified), 2 Clarabel, 3 cold active set (a structural guess, certified)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
     <!-- index 27 -->

@@ -91,9 +91,12 @@ pub enum Fallback {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SolvePath {
-    /// The previous step's active set, solved and certified optimal by the KKT conditions;
-    /// Clarabel did not run.
+    /// The previous step's active set (or a repair of it), solved and certified optimal by the
+    /// KKT conditions; Clarabel did not run.
     WarmActiveSet,
+    /// A structural guess of the active set (or a repair of it), when the previous step's failed
+    /// or there was none, solved and certified the same way; Clarabel did not run.
+    ColdActiveSet,
     /// Clarabel's interior-point solve (see [`Polish`] for what happened after it).
     Clarabel,
 }

@@ -275,11 +275,11 @@ impl Mpc {
         let nlp = Nlp::new(&self.params, &d);
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set)) = self.warm_solve(&nlp, &d)
+            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
-                path: SolvePath::WarmActiveSet,
+                path,
                 iterations: 0,
                 polish: Polish::Certified {
                     newton_iterations: cert.newton_iterations,
@@ -332,7 +332,11 @@ impl Mpc {
 
     /// The warm path: the previous step's active set from its solution, repaired up to
     /// `MAX_REPAIRS` times along the failed certificates; None if nothing was certified.
-    fn warm_solve(&self, nlp: &Nlp, d: &StepData) -> Option<(active_set::Certified, ActiveSet)> {
+    fn warm_solve(
+        &self,
+        nlp: &Nlp,
+        d: &StepData,
+    ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
         let mut tried = Vec::new();
         if let Some(warm) = &self.warm
             && let Ok(found) = iterate(
@@ -343,7 +347,7 @@ impl Mpc {
                 &mut tried,
             )
         {
-            return Some(found);
+            return Some((found.0, found.1, SolvePath::WarmActiveSet));
         }
         let y0 = self.cold_start(nlp, d);
         if nlp.n > COLD_MAX_HORIZON {
@@ -352,8 +356,8 @@ impl Mpc {
         let mut budget = COLD_SOLVES;
         for guess in ActiveSet::guesses(nlp, d.p_demand_kw) {
             let before = tried.len();
-            if let Ok(found) = iterate(nlp, guess, y0.clone(), budget, &mut tried) {
-                return Some(found);
+            if let Ok((cert, set)) = iterate(nlp, guess, y0.clone(), budget, &mut tried) {
+                return Some((cert, set, SolvePath::ColdActiveSet));
             }
             budget = budget.saturating_sub(tried.len() - before);
         }

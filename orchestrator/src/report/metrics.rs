@@ -48,8 +48,8 @@ pub struct SolverSummary {
     pub mean_iterations: f64,
     pub not_solved: usize,
     pub fallbacks: usize,
-    /// Steps answered by the warm active-set path (Clarabel not run).
-    pub warm_path_steps: usize,
+    /// Steps answered by the active-set path, warm or cold (Clarabel not run).
+    pub active_set_steps: usize,
     /// Steps whose Clarabel solution the polish could not certify (used unpolished).
     pub polish_rejected: usize,
 }
@@ -91,10 +91,10 @@ pub fn solver(r: &ArmResult) -> SolverSummary {
             .filter(|s| s.solver_status != "Solved" && s.solver_status != "AlmostSolved")
             .count(),
         fallbacks: r.samples.iter().filter(|s| !s.fallback.is_empty()).count(),
-        warm_path_steps: r
+        active_set_steps: r
             .samples
             .iter()
-            .filter(|s| s.solve_path == "warm_active_set")
+            .filter(|s| s.solve_path.ends_with("_active_set"))
             .count(),
         polish_rejected: r
             .samples

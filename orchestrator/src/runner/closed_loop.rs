@@ -107,7 +107,8 @@ pub struct Sample {
     pub q_hat_ah: f64,
     pub voltage_error_v: f64,
     pub solver_status: String,
-    /// `warm_active_set` (previous step's active set, certified) or `clarabel`.
+    /// `warm_active_set` (previous step's active set, certified), `cold_active_set` (a structural
+    /// guess, certified) or `clarabel`.
     pub solve_path: String,
     /// KKT polish after Clarabel / the warm solve: `certified`, `rejected_<reason>`, `not_run`.
     pub polish: String,
@@ -469,6 +470,7 @@ fn sample(
         solver_status: format!("{:?}", decision.diagnostics.status),
         solve_path: match decision.diagnostics.path {
             SolvePath::WarmActiveSet => "warm_active_set".into(),
+            SolvePath::ColdActiveSet => "cold_active_set".into(),
             SolvePath::Clarabel => "clarabel".into(),
         },
         polish: polish_name(decision),

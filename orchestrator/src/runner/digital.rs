@@ -251,7 +251,7 @@ impl DigitalInputs {
 pub mod codes {
     /// `controller`: 0 none (zero command), 1 MPC−, 2 MPC+ 0.5 Hz, 3 MPC+ 0.05 Hz, 4 other MPC+.
     pub const CONTROLLER_NONE: i32 = 0;
-    /// `solve_path`: 0 none, 1 warm active set, 2 Clarabel.
+    /// `solve_path`: 0 none, 1 warm active set, 2 Clarabel, 3 cold active set (a structural guess).
     pub const PATH_NONE: i32 = 0;
 }
 
@@ -662,6 +662,7 @@ impl DigitalController {
             solve_path: match d.path {
                 SolvePath::WarmActiveSet => 1,
                 SolvePath::Clarabel => 2,
+                SolvePath::ColdActiveSet => 3,
             },
             polish: match d.polish {
                 Polish::NotRun => 0,

@@ -205,6 +205,7 @@ fn run_loop(
             solve_path: match applied.solve_path {
                 1 => "warm_active_set".into(),
                 2 => "clarabel".into(),
+                3 => "cold_active_set".into(),
                 _ => "none".into(),
             },
             polish: match applied.polish {

@@ -183,7 +183,7 @@ pub(super) fn energy_section(m: &mut String, s: &Summary) {
     let _ = writeln!(m, "\n## Energy per arm\n");
     let _ = writeln!(
         m,
-        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | warm path (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | active-set path, no Clarabel (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for x in &s.arms {
         let en = &x.energy;
@@ -204,7 +204,7 @@ pub(super) fn energy_section(m: &mut String, s: &Summary) {
             en.unmet_kj,
             en.soc_sc_start,
             en.soc_sc_end,
-            100.0 * x.solver.warm_path_steps as f64 / x.solver.solves.max(1) as f64,
+            100.0 * x.solver.active_set_steps as f64 / x.solver.solves.max(1) as f64,
             x.solver.polish_rejected,
             x.solver.fallbacks,
             x.wall_time_s,
