@@ -103,6 +103,30 @@ impl ActiveSet {
         }
     }
 
+    /// The set moved one step forward in time, as the horizon moves (its step k is step k − 1
+    /// now, the last step repeats the one before it): the next guess after the previous step's
+    /// set itself, for an optimum whose pattern travels with the horizon (at zero demand, the
+    /// mismatch signs follow the injected cosine).
+    pub fn shifted(&self, nlp: &Nlp) -> Self {
+        let Some(&last) = self.sigma.last() else {
+            return self.clone();
+        };
+        let mut sigma: Vec<i8> = self.sigma[1..].to_vec();
+        sigma.push(last);
+        let mut ineqs: Vec<usize> = self
+            .ineqs
+            .iter()
+            .filter_map(|&i| nlp.row_one_step_earlier(i))
+            .collect();
+        ineqs.sort_unstable();
+        ineqs.dedup();
+        Self {
+            sigma,
+            balance: self.balance,
+            ineqs,
+        }
+    }
+
     /// Apply a repair (keeps `ineqs` sorted).
     pub fn apply(&mut self, repair: Repair) {
         match repair {

@@ -349,6 +349,17 @@ impl Mpc {
         {
             return Some((found.0, found.1, SolvePath::WarmActiveSet));
         }
+        if let Some(warm) = &self.warm
+            && let Ok((cert, set)) = iterate(
+                nlp,
+                warm.set.shifted(nlp),
+                warm.y.clone(),
+                WARM_SOLVES,
+                &mut tried,
+            )
+        {
+            return Some((cert, set, SolvePath::WarmActiveSet));
+        }
         let y0 = self.cold_start(nlp, d);
         if nlp.n > COLD_MAX_HORIZON {
             return None;

@@ -219,6 +219,24 @@ impl Nlp {
         (0..self.n).map(move |k| first + 2 * k)
     }
 
+    /// The row of the same bound one step earlier in the horizon: the previous solve's step k is
+    /// this solve's step k − 1. A bound over the whole horizon (s ≥ 0, the battery current at the
+    /// extreme cosine, the I_ex bounds) keeps its row; one of the step that left the horizon has
+    /// none. Row order of `Nlp::new`: s ≥ 0; the SC energy band of steps 1..=N (two rows each);
+    /// the SC current of steps 0..N−1 (two each); the battery current (two); the battery SoC band
+    /// of steps 1..=N (two each); the I_ex bounds.
+    pub fn row_one_step_earlier(&self, i: usize) -> Option<usize> {
+        let n = self.n;
+        match i {
+            0 => Some(0),
+            r if r <= 2 * n => (r >= 3).then(|| r - 2),
+            r if r <= 4 * n => (r >= 2 * n + 3).then(|| r - 2),
+            r if r <= 4 * n + 2 => Some(r),
+            r if r <= 6 * n + 2 => (r >= 4 * n + 5).then(|| r - 2),
+            r => Some(r),
+        }
+    }
+
     /// Index in [`Nlp::ineqs`] of the battery current bound at the extreme cosine.
     pub fn battery_current_row(&self, upper: bool) -> usize {
         4 * self.n + if upper { 1 } else { 2 }
@@ -525,6 +543,52 @@ mod tests {
                 };
                 assert_eq!(a[0], (0, if upper { 1.0 } else { -1.0 }));
             }
+        }
+    }
+
+    /// Every row moved one step earlier is the same kind of bound at the step before: the SC
+    /// current of step k − 1, the energy / SoC band summed over one step fewer.
+    #[test]
+    fn rows_one_step_earlier_are_the_same_bounds_a_step_before() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (nlp, _) = setup(&prm);
+            let n = nlp.n;
+            let extra = if nlp.iex.is_some() { 2 } else { 0 };
+            assert_eq!(nlp.ineqs.len(), 6 * n + 3 + extra, "the row layout changed");
+            let mut dropped = 0;
+            for i in 0..nlp.ineqs.len() {
+                let Some(j) = nlp.row_one_step_earlier(i) else {
+                    dropped += 1;
+                    continue;
+                };
+                match (&nlp.ineqs[i], &nlp.ineqs[j]) {
+                    (
+                        Ineq::ScCurrent { k, upper, .. },
+                        Ineq::ScCurrent {
+                            k: kj, upper: uj, ..
+                        },
+                    ) => assert!(*kj + 1 == *k && uj == upper, "row {i} → {j}"),
+                    (Ineq::ScCurrent { k: 1, upper, .. }, Ineq::Linear { a, .. }) => {
+                        assert_eq!(a, &vec![(nlp.p0, if *upper { 1.0 } else { -1.0 })]);
+                    }
+                    (Ineq::Linear { a: ai, .. }, Ineq::Linear { a: aj, .. }) if i == j => {
+                        assert!(!ai.is_empty());
+                    }
+                    (Ineq::Linear { a: ai, .. }, Ineq::Linear { a: aj, .. }) => {
+                        // A band: one step fewer in the sum (SC: one entry fewer; battery:
+                        // i_b's coefficient one less).
+                        let first = |a: &Vec<(usize, f64)>| a[0];
+                        if first(ai).0 == 0 {
+                            assert_eq!(first(ai).1.abs() - 1.0, first(aj).1.abs(), "row {i} → {j}");
+                        } else {
+                            assert_eq!(ai.len(), aj.len() + 1, "row {i} → {j}");
+                        }
+                    }
+                    (a, b) => panic!("row {i} ({a:?}) → {j} ({b:?})"),
+                }
+            }
+            // Step 1's two band rows of each band and step 0's SC current rows leave.
+            assert_eq!(dropped, 6);
         }
     }
 
