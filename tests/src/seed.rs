@@ -4,7 +4,7 @@
 //!
 //! One file for both test crates: `e2e` has it as a module, the orchestrator's tests include it
 //! with `#[path]` (a dev-dependency on `e2e` would be a cycle).
-#![allow(dead_code)] // each including test uses one of the two
+#![allow(dead_code)] // each including test uses some of these
 
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
@@ -36,4 +36,20 @@ pub fn seeded_runner(test: &str, default: u64, cases: u32) -> TestRunner {
         ..Config::default()
     };
     TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &key))
+}
+
+/// SplitMix64: a fixed-seed generator, enough for test cases.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
 }
