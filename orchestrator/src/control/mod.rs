@@ -101,6 +101,37 @@ pub enum SolvePath {
     Clarabel,
 }
 
+impl SolvePath {
+    const ALL: [SolvePath; 3] = [
+        SolvePath::WarmActiveSet,
+        SolvePath::Clarabel,
+        SolvePath::ColdActiveSet,
+    ];
+
+    /// The name in `samples.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolvePath::WarmActiveSet => "warm_active_set",
+            SolvePath::ColdActiveSet => "cold_active_set",
+            SolvePath::Clarabel => "clarabel",
+        }
+    }
+
+    /// The controller FMU's `solve_path` output (0 is "none": no solve).
+    pub fn code(self) -> i32 {
+        match self {
+            SolvePath::WarmActiveSet => 1,
+            SolvePath::Clarabel => 2,
+            SolvePath::ColdActiveSet => 3,
+        }
+    }
+
+    /// The path of a `solve_path` code; `None` for 0 and unknown codes.
+    pub fn from_code(code: i32) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.code() == code)
+    }
+}
+
 /// The KKT solve on the active set (after Clarabel: the polish; on the warm path: the solve).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "outcome")]

@@ -338,27 +338,16 @@ impl Mpc {
         d: &StepData,
     ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
         let mut tried = Vec::new();
-        if let Some(warm) = &self.warm
-            && let Ok(found) = iterate(
-                nlp,
-                warm.set.clone(),
-                warm.y.clone(),
-                WARM_SOLVES,
-                &mut tried,
-            )
-        {
-            return Some((found.0, found.1, SolvePath::WarmActiveSet));
-        }
-        if let Some(warm) = &self.warm
-            && let Ok((cert, set)) = iterate(
-                nlp,
-                warm.set.shifted(nlp),
-                warm.y.clone(),
-                WARM_SOLVES,
-                &mut tried,
-            )
-        {
-            return Some((cert, set, SolvePath::WarmActiveSet));
+        if let Some(warm) = &self.warm {
+            // The previous set as it was, then shifted one step in time (built only if needed).
+            let sets = std::iter::once(warm.set.clone())
+                .chain(std::iter::once_with(|| warm.set.shifted(nlp)));
+            for set in sets {
+                if let Ok((cert, set)) = iterate(nlp, set, warm.y.clone(), WARM_SOLVES, &mut tried)
+                {
+                    return Some((cert, set, SolvePath::WarmActiveSet));
+                }
+            }
         }
         let y0 = self.cold_start(nlp, d);
         if nlp.n > COLD_MAX_HORIZON {

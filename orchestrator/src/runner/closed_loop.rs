@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::control::{Controller, Decision, Fallback, Mpc, MpcParams, Polish, SolvePath};
+use crate::control::{Controller, Decision, Fallback, Mpc, MpcParams, Polish};
 use crate::estimation::{
     Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, MultiScaleEkf,
     SequentialEstimator,
@@ -468,11 +468,7 @@ fn sample(
         q_hat_ah: e.map_or(f64::NAN, |e| e.q_hat_ah),
         voltage_error_v: e.map_or(f64::NAN, |e| e.voltage_error_v),
         solver_status: format!("{:?}", decision.diagnostics.status),
-        solve_path: match decision.diagnostics.path {
-            SolvePath::WarmActiveSet => "warm_active_set".into(),
-            SolvePath::ColdActiveSet => "cold_active_set".into(),
-            SolvePath::Clarabel => "clarabel".into(),
-        },
+        solve_path: decision.diagnostics.path.name().into(),
         polish: polish_name(decision),
         iterations: decision.diagnostics.iterations,
         solve_time_us: decision.diagnostics.solve_time_us,

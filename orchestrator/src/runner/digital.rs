@@ -19,8 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::{
-    Controller, ControllerInput, Fallback, Mpc, MpcMemory, MpcParams, Polish, SolvePath,
-    SolveStatus,
+    Controller, ControllerInput, Fallback, Mpc, MpcMemory, MpcParams, Polish, SolveStatus,
 };
 use crate::estimation::{
     Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, MultiScaleEkf,
@@ -659,11 +658,7 @@ impl DigitalController {
             r_s_pack,
             controller: code,
             solver_status: status_code(d.status),
-            solve_path: match d.path {
-                SolvePath::WarmActiveSet => 1,
-                SolvePath::Clarabel => 2,
-                SolvePath::ColdActiveSet => 3,
-            },
+            solve_path: d.path.code(),
             polish: match d.polish {
                 Polish::NotRun => 0,
                 Polish::Certified { .. } => 1,

@@ -18,7 +18,7 @@
 //! applied over it (decided at `t_{k-1}`), the demand over it, the mean powers over it, the state
 //! at `t_k`, and the estimates and diagnostics of the decision applied.
 
-use crate::control::MpcParams;
+use crate::control::{MpcParams, SolvePath};
 use crate::estimation::EstimatorStep;
 
 use super::closed_loop::{ArmResult, ArmSpec, ControllerPlan, EstimatorKind, Sample};
@@ -202,12 +202,9 @@ fn run_loop(
             q_hat_ah: est(applied.q_hat_ah),
             voltage_error_v: est(applied.voltage_error_v),
             solver_status: format!("{}", applied.solver_status),
-            solve_path: match applied.solve_path {
-                1 => "warm_active_set".into(),
-                2 => "clarabel".into(),
-                3 => "cold_active_set".into(),
-                _ => "none".into(),
-            },
+            solve_path: SolvePath::from_code(applied.solve_path)
+                .map_or("none", SolvePath::name)
+                .into(),
             polish: match applied.polish {
                 1 => "certified".into(),
                 2 => "rejected".into(),
