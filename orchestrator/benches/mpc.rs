@@ -80,8 +80,10 @@ struct Pair {
     new: Vec<f64>,
     old: Vec<f64>,
     clarabel: usize,
+    interior_point: usize,
     fallbacks: usize,
     max_diff: f64,
+    by_path: Vec<(&'static str, f64, u32)>,
 }
 
 impl Pair {
@@ -96,8 +98,16 @@ impl Pair {
             (new.step(inp).expect("valid input"), b)
         };
         self.clarabel += usize::from(a.diagnostics.path == SolvePath::Clarabel);
+        self.interior_point += usize::from(a.diagnostics.path == SolvePath::InteriorPoint);
         self.fallbacks += usize::from(a.diagnostics.fallback.is_some());
         self.new.push(a.diagnostics.solve_time_us);
+        if std::env::var_os("HESS_BENCH_PATHS").is_some() {
+            self.by_path.push((
+                a.diagnostics.path.name(),
+                a.diagnostics.solve_time_us,
+                a.diagnostics.kkt_solves,
+            ));
+        }
         self.old.push(b.diagnostics.solve_time_us);
         self.max_diff = self
             .max_diff
@@ -109,7 +119,7 @@ impl Pair {
     fn header(title: &str) {
         println!("\n{title}");
         println!(
-            "{:<18} {:>6} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} | {:>6} {:>6} {:>6} | {:>9} {:>4} {:>8}",
+            "{:<18} {:>6} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} | {:>6} {:>6} {:>6} | {:>9} {:>7} {:>4} {:>8}",
             "config",
             "steps",
             "new med",
@@ -122,6 +132,7 @@ impl Pair {
             "×p99",
             "×max",
             "Clarabel",
+            "own IPM",
             "fb",
             "max ΔA"
         );
@@ -134,7 +145,7 @@ impl Pair {
         let (n, o) = (&self.new, &self.old);
         let q = |v: &[f64], x| percentile(v, x);
         println!(
-            "{name:<18} {:>6} | {:>8.1} {:>8.1} {:>8.1} | {:>8.1} {:>8.1} {:>8.1} | {:>6.1} {:>6.1} {:>6.1} | {:>8.1}% {:>4} {:>8.1e}",
+            "{name:<18} {:>6} | {:>8.1} {:>8.1} {:>8.1} | {:>8.1} {:>8.1} {:>8.1} | {:>6.1} {:>6.1} {:>6.1} | {:>8.1}% {:>6.1}% {:>4} {:>8.1e}",
             n.len(),
             q(n, 0.5),
             q(n, 0.99),
@@ -146,9 +157,48 @@ impl Pair {
             q(o, 0.99) / q(n, 0.99),
             q(o, 1.0) / q(n, 1.0),
             100.0 * self.clarabel as f64 / n.len() as f64,
+            100.0 * self.interior_point as f64 / n.len() as f64,
             self.fallbacks,
             self.max_diff
         );
+        if !self.by_path.is_empty() {
+            for name in [
+                "warm_active_set",
+                "cold_active_set",
+                "interior_point",
+                "clarabel",
+            ] {
+                let mut t: Vec<f64> = self
+                    .by_path
+                    .iter()
+                    .filter(|p| p.0 == name)
+                    .map(|p| p.1)
+                    .collect();
+                if t.is_empty() {
+                    continue;
+                }
+                t.sort_by(f64::total_cmp);
+                let over = t.iter().filter(|&&x| x > 50.0).count();
+                let mut k: Vec<f64> = self
+                    .by_path
+                    .iter()
+                    .filter(|p| p.0 == name)
+                    .map(|p| p.2 as f64)
+                    .collect();
+                k.sort_by(f64::total_cmp);
+                let over5 = k.iter().filter(|&&x| x > 5.0).count();
+                println!(
+                    "    {name:<16} {:>6} steps, median {:>7.1} p99 {:>7.1} max {:>7.1}, {over} over 50 µs; KKT solves median {} p99 {} max {}, {over5} over 5",
+                    t.len(),
+                    percentile(&t, 0.5),
+                    percentile(&t, 0.99),
+                    percentile(&t, 1.0),
+                    percentile(&k, 0.5),
+                    percentile(&k, 0.99),
+                    percentile(&k, 1.0)
+                );
+            }
+        }
         q(n, 0.5)
     }
 }
@@ -157,6 +207,7 @@ impl Pair {
 fn old_path(p: &MpcParams) -> Mpc {
     let mut old = p.clone();
     old.solver.warm_active_set = false;
+    old.solver.interior_point = false;
     Mpc::new(old).expect("preset")
 }
 

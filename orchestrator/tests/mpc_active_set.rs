@@ -1,6 +1,7 @@
-//! The active-set path (previous step's set, else the structural guesses, Clarabel only when
-//! neither certifies) returns the same optimum as Clarabel + polish on every step
-//! (`warm_active_set = false`): on random instances in and out of the bands, cold (memory reset)
+//! The active-set path (previous step's set, else the structural guesses, then our interior
+//! point + polish, Clarabel only when none certifies) returns the same optimum as Clarabel +
+//! polish on every step (`warm_active_set = false`, `interior_point = false`), and so does our
+//! interior point alone: on random instances in and out of the bands, cold (memory reset)
 //! and along a drive cycle, for every preset and N = 10 and 20 (the cold guesses run up to
 //! N = 20). Both answers are certified by the KKT check, so they are the same point up to the
 //! certificate's tolerances; 1e-6 A is asserted. Never a time.
@@ -58,7 +59,16 @@ fn draw(rng: &mut Rng, l: &HessLimits, i: usize) -> ControllerInput {
     c
 }
 
+/// Clarabel + polish on every step: the reference.
 fn old_path(p: &MpcParams) -> Mpc {
+    let mut p = p.clone();
+    p.solver.warm_active_set = false;
+    p.solver.interior_point = false;
+    Mpc::new(p).expect("preset")
+}
+
+/// Our interior-point method (+ polish) on every step, Clarabel only where it fails.
+fn interior_point_only(p: &MpcParams) -> Mpc {
     let mut p = p.clone();
     p.solver.warm_active_set = false;
     Mpc::new(p).expect("preset")
@@ -89,19 +99,34 @@ fn cold_solves_match_clarabel_and_polish() {
     for n in [10, 20] {
         for (name, p) in presets(n) {
             let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
+            let mut ipm = interior_point_only(&p);
             let count = if n == 10 { 200 } else { 60 };
-            let mut clarabel = 0;
+            let (mut clarabel, mut new_ipm, mut ipm_fell_back) = (0, 0, 0);
             for i in 0..count {
                 let inp = draw(&mut rng, &p.limits, i);
                 new.reset();
                 old.reset();
+                ipm.reset();
                 let a = new.step(&inp).expect("valid input");
                 let b = old.step(&inp).expect("valid input");
+                let c = ipm.step(&inp).expect("valid input");
                 assert_eq!(b.diagnostics.path, SolvePath::Clarabel);
                 clarabel += usize::from(a.diagnostics.path == SolvePath::Clarabel);
+                new_ipm += usize::from(a.diagnostics.path == SolvePath::InteriorPoint);
+                ipm_fell_back += usize::from(c.diagnostics.path != SolvePath::InteriorPoint);
                 assert_same(&name, &inp, &a, &b);
+                assert_same(&format!("{name}, interior point"), &inp, &c, &b);
             }
-            println!("{name}: {count} cold instances, {clarabel} needed Clarabel");
+            println!(
+                "{name}: {count} cold instances, {clarabel} needed Clarabel, {new_ipm} our \
+                 interior point; alone, the interior point handed {ipm_fell_back} to Clarabel"
+            );
+            // Our interior point is what runs when no active-set guess certifies: it must carry
+            // nearly all of them (measured: at most 1 in 200 handed over).
+            assert!(
+                ipm_fell_back * 50 <= count,
+                "{name}: the interior point handed {ipm_fell_back} of {count} to Clarabel"
+            );
         }
     }
 }

@@ -276,8 +276,12 @@ fn same_input_gives_a_bit_identical_decision() {
         let inp = input(12.3, 35.0, 0.55, 480.0);
         let mut a = Mpc::new(prm.clone()).expect("controller");
         let mut b = Mpc::new(prm).expect("controller");
+        let empty = a.memory();
         let first = without_time(a.step(&inp).expect("step"));
+        // The memory (plan, active sets) is all a solve depends on besides its input: restored
+        // after another step, the same input gives the same decision.
         let _ = a.step(&input(99.0, -60.0, 0.3, 600.0)).expect("step");
+        a.restore_memory(&empty).expect("same parameters");
         let again = without_time(a.step(&inp).expect("step"));
         let fresh = without_time(b.step(&inp).expect("step"));
         assert_eq!(first, again, "{name}: same controller");
@@ -298,8 +302,10 @@ fn same_input_gives_a_bit_identical_decision() {
 #[test]
 fn solver_failure_falls_back_to_a_bounded_command() {
     let mut prm = MpcParams::mpc_plus_0p5hz();
-    // Clarabel's failure is what is tested: the warm path would answer without it.
+    // Clarabel's failure is what is tested: the active-set path or our interior point would
+    // answer without it.
     prm.solver.warm_active_set = false;
+    prm.solver.interior_point = false;
     let l = prm.limits.clone();
     let mut mpc = Mpc::new(prm.clone()).expect("controller");
     // no previous plan: rule-based split
@@ -356,6 +362,7 @@ fn warm_matches_cold(prm: &MpcParams, soc_b0: f64) -> WarmRun {
     let mut warm = Mpc::new(prm.clone()).expect("controller");
     let mut cold_prm = prm.clone();
     cold_prm.solver.warm_active_set = false;
+    cold_prm.solver.interior_point = false;
     let mut cold = Mpc::new(cold_prm).expect("controller");
     let l = &prm.limits;
     let (mut soc_b, mut e_sc) = (soc_b0, l.c_sc * (0.9 * l.v_sc_max).powi(2) / 2000.0);

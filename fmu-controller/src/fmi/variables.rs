@@ -285,7 +285,7 @@ fn build() -> Vec<Variable> {
         out_i!("controller", 200, "Which controller decided the command: 0 none (zero command), 1 MPC-, 2 MPC+ 0.5 Hz, 3 MPC+ 0.05 Hz, 4 other MPC+", |o| o.controller),
         out_i!("estimator_step", 201, "Estimator in charge: 0 none, 1-3 sequential steps 1-3, 4 multi-scale EKF", |o| o.estimator_step),
         out_i!("solver_status", 202, "MPC solve status: 0 none, 1 solved, 2 almost solved, 3 max iterations, 4 max time, 5 infeasible, 6 numerical error, 7 insufficient progress, 8 other", |o| o.solver_status),
-        out_i!("solve_path", 203, "Solve path: 0 none, 1 warm active set (certified), 2 Clarabel, 3 cold active set (a structural guess, certified)", |o| o.solve_path),
+        out_i!("solve_path", 203, "Solve path: 0 none, 1 warm active set (certified), 2 Clarabel, 3 cold active set (a structural guess, certified), 4 our interior point (polished, certified)", |o| o.solve_path),
         out_i!("polish", 204, "KKT polish: 0 not run, 1 certified, 2 rejected", |o| o.polish),
         out_i!("iterations", 205, "Interior-point iterations of the solve", |o| o.iterations),
         out_i!("fallback", 206, "Fallback: 0 none, 1 previous plan shifted, 2 rule-based split", |o| o.fallback),

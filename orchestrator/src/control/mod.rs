@@ -17,6 +17,7 @@
 
 mod active_set;
 mod fallback;
+mod ipm;
 mod mpc;
 mod nlp;
 mod params;
@@ -27,7 +28,7 @@ mod sparse;
 use serde::{Deserialize, Serialize};
 
 pub use active_set::Reject;
-pub use mpc::{Mpc, MpcMemory, WarmMemory};
+pub use mpc::{Mpc, MpcMemory, RecentMemory, WarmMemory};
 pub use params::{HessLimits, Injection, MpcParams, SolverSettings};
 pub use plan::{Plan, PlanCheck};
 
@@ -99,13 +100,17 @@ pub enum SolvePath {
     ColdActiveSet,
     /// Clarabel's interior-point solve (see [`Polish`] for what happened after it).
     Clarabel,
+    /// Our own interior-point method on the smooth problem (`ipm.rs`), when neither kind of
+    /// active-set guess certified: its solution polished and certified; Clarabel did not run.
+    InteriorPoint,
 }
 
 impl SolvePath {
-    const ALL: [SolvePath; 3] = [
+    const ALL: [SolvePath; 4] = [
         SolvePath::WarmActiveSet,
         SolvePath::Clarabel,
         SolvePath::ColdActiveSet,
+        SolvePath::InteriorPoint,
     ];
 
     /// The name in `samples.csv`.
@@ -114,6 +119,7 @@ impl SolvePath {
             SolvePath::WarmActiveSet => "warm_active_set",
             SolvePath::ColdActiveSet => "cold_active_set",
             SolvePath::Clarabel => "clarabel",
+            SolvePath::InteriorPoint => "interior_point",
         }
     }
 
@@ -123,6 +129,7 @@ impl SolvePath {
             SolvePath::WarmActiveSet => 1,
             SolvePath::Clarabel => 2,
             SolvePath::ColdActiveSet => 3,
+            SolvePath::InteriorPoint => 4,
         }
     }
 
@@ -156,8 +163,12 @@ pub struct Diagnostics {
     /// Status of the Clarabel solve; `Solved` on the warm path (certified without Clarabel).
     pub status: SolveStatus,
     pub path: SolvePath,
-    /// Interior-point iterations (0 on the warm path).
+    /// Interior-point iterations, Clarabel's or ours (0 on the active-set path).
     pub iterations: u32,
+    /// KKT solves on active sets (the active-set path's guesses and repairs, the polish): with
+    /// `iterations` the step's work, deterministic where the time is not.
+    #[serde(default)]
+    pub kkt_solves: u32,
     pub polish: Polish,
     /// Wall time of the whole solve (µs): warm attempt, data update, Clarabel, polish.
     pub solve_time_us: f64,

@@ -7,6 +7,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
 
 use super::active_set::{self, ActiveSet};
 use super::fallback::{self, StoredPlan};
+use super::ipm;
 use super::nlp::Nlp;
 use super::params::MpcParams;
 use super::plan::Plan;
@@ -26,13 +27,26 @@ const MAX_REPAIRS: usize = 3;
 /// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
 /// on the structural guesses ([`ActiveSet::guesses`]) before it hands over to Clarabel.
 const WARM_SOLVES: usize = 4;
+const WARM_FIRST: usize = 4;
 const COLD_SOLVES: usize = 24;
+/// Distinct certified active sets kept (most recent first, with the demand they were certified
+/// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
+/// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
+/// between a few patterns, chiefly by demand (meeting it with the ε allowance at step 0; at a
+/// peak beyond what the HESS can serve, every step short with both currents at their limits),
+/// and each change between them cost the warm repairs and the cold guesses, 8–24 solves: most of
+/// the loop's p99.
+const RECENT_SETS: usize = 8;
+const RECENT_TRIES: usize = 2;
 /// The cold guesses are tried up to this horizon only. Above it they pay off too rarely: a solve
 /// costs O(N²) and far more with many active rows (the saturated guess at N = 100 has 101, a
 /// dense LU of ≈ 200 rows per Newton step); measured at N = 50 / 100 (`benches/mpc.rs`, cold)
 /// Clarabel was still needed on 53–81 % of instances, the median no better than Clarabel +
 /// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
 const COLD_MAX_HORIZON: usize = 20;
+/// Our interior-point method runs up to this horizon (its Newton matrix is dense, O((2N)³) per
+/// iteration); above it Clarabel's sparse factorisation is the faster cold solver.
+const IPM_MAX_HORIZON: usize = 50;
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
@@ -47,6 +61,18 @@ pub struct MpcMemory {
     /// The last accepted plan: solve time, i_b, I_ex, SC powers (kW).
     pub prev: Option<(f64, f64, f64, Vec<f64>)>,
     pub warm: Option<WarmMemory>,
+    /// The last distinct certified active sets, most recent first.
+    #[serde(default)]
+    pub recent: Vec<RecentMemory>,
+}
+
+/// A recently certified active set and the demand it was certified at (kW).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RecentMemory {
+    pub sigma: Vec<i8>,
+    pub balance: bool,
+    pub ineqs: Vec<usize>,
+    pub p_demand_kw: f64,
 }
 
 /// A certified active set with its multipliers (see `active_set.rs`).
@@ -63,6 +89,7 @@ struct Solved {
     status: SolveStatus,
     path: SolvePath,
     iterations: u32,
+    kkt_solves: u32,
     polish: Polish,
 }
 
@@ -78,6 +105,8 @@ pub struct Mpc {
     solver: DefaultSolver<f64>,
     prev: Option<StoredPlan>,
     warm: Option<Warm>,
+    /// See [`RECENT_SETS`]: each set with the demand it was certified at (kW).
+    recent: Vec<(ActiveSet, f64)>,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -154,6 +183,7 @@ impl Mpc {
             solver,
             prev: None,
             warm: None,
+            recent: Vec::new(),
         })
     }
 
@@ -174,6 +204,7 @@ impl Mpc {
     pub fn reset(&mut self) {
         self.prev = None;
         self.warm = None;
+        self.recent.clear();
     }
 
     /// What the next solve depends on besides its input: the stored plan (fallback) and the
@@ -191,6 +222,16 @@ impl Mpc {
                 ineqs: w.set.ineqs.clone(),
                 y: w.y.clone(),
             }),
+            recent: self
+                .recent
+                .iter()
+                .map(|(s, p_demand_kw)| RecentMemory {
+                    sigma: s.sigma.clone(),
+                    balance: s.balance,
+                    ineqs: s.ineqs.clone(),
+                    p_demand_kw: *p_demand_kw,
+                })
+                .collect(),
         }
     }
 
@@ -216,13 +257,22 @@ impl Mpc {
                 r_s_hat: self.params.limits.r_s,
             },
         );
-        if let Some(w) = &m.warm
-            && (w.sigma.len() != n
-                || w.sigma.iter().any(|s| !(-1..=1).contains(s))
-                || w.y.len() != nominal.dim
-                || w.y.iter().any(|y| !y.is_finite())
-                || !w.ineqs.windows(2).all(|p| p[0] < p[1])
-                || w.ineqs.iter().any(|&i| i >= nominal.ineqs.len()))
+        let set_fits = |sigma: &[i8], ineqs: &[usize]| {
+            sigma.len() == n
+                && sigma.iter().all(|s| (-1..=1).contains(s))
+                && ineqs.windows(2).all(|p| p[0] < p[1])
+                && ineqs.iter().all(|&i| i < nominal.ineqs.len())
+        };
+        let warm_fits = m.warm.as_ref().is_none_or(|w| {
+            set_fits(&w.sigma, &w.ineqs)
+                && w.y.len() == nominal.dim
+                && w.y.iter().all(|y| y.is_finite())
+        });
+        if !warm_fits
+            || m.recent.len() > RECENT_SETS
+            || m.recent
+                .iter()
+                .any(|r| !set_fits(&r.sigma, &r.ineqs) || !r.p_demand_kw.is_finite())
         {
             return Err(ControlError::InvalidParams(
                 "stored active set does not fit the horizon".into(),
@@ -242,6 +292,18 @@ impl Mpc {
             },
             y: w.y.clone(),
         });
+        self.recent = m
+            .recent
+            .iter()
+            .map(|r| {
+                let set = ActiveSet {
+                    sigma: r.sigma.clone(),
+                    balance: r.balance,
+                    ineqs: r.ineqs.clone(),
+                };
+                (set, r.p_demand_kw)
+            })
+            .collect();
         Ok(())
     }
 
@@ -273,14 +335,16 @@ impl Mpc {
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
         let start = Instant::now();
         let nlp = Nlp::new(&self.params, &d);
+        let mut kkt_solves = 0;
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d)
+            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d, &mut kkt_solves)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
                 path,
                 iterations: 0,
+                kkt_solves,
                 polish: Polish::Certified {
                     newton_iterations: cert.newton_iterations,
                     dependent_rows: cert.dependent_rows,
@@ -288,6 +352,23 @@ impl Mpc {
             };
             let us = start.elapsed().as_secs_f64() * 1e6;
             let (decision, plan) = self.accept(&d, &nlp, cos0, cert.y, Some(set), solved, us);
+            return Ok((decision, Some(plan)));
+        }
+        if self.params.solver.interior_point
+            && nlp.n <= IPM_MAX_HORIZON
+            && let Ok(sol) = ipm::solve(&nlp, &self.cold_start(&nlp, &d).0)
+            && let (y, Some(set), polish) =
+                polish(&nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
+        {
+            let solved = Solved {
+                status: SolveStatus::Solved,
+                path: SolvePath::InteriorPoint,
+                iterations: sol.iterations,
+                kkt_solves,
+                polish,
+            };
+            let us = start.elapsed().as_secs_f64() * 1e6;
+            let (decision, plan) = self.accept(&d, &nlp, cos0, y, Some(set), solved, us);
             return Ok((decision, Some(plan)));
         }
 
@@ -312,10 +393,15 @@ impl Mpc {
         let y0 = usable.then(|| self.conic_solution(&nlp)).flatten();
         let Some(y0) = y0 else {
             let us = start.elapsed().as_secs_f64() * 1e6;
-            return Ok((self.fallback(&d, cos0, status, iterations, us), None));
+            let mut decision = self.fallback(&d, cos0, status, iterations, us);
+            decision.diagnostics.kkt_solves = kkt_solves;
+            return Ok((decision, None));
         };
         let (y, set, polish) = if self.params.solver.polish {
-            self.polish(&nlp, y0)
+            // Clarabel's nonnegative block (rows in the order the polish reads).
+            let sol = &self.solver.solution;
+            let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
+            polish(&nlp, y0, &sol.s[nn.clone()], &sol.z[nn], &mut kkt_solves)
         } else {
             (y0, None, Polish::NotRun)
         };
@@ -323,6 +409,7 @@ impl Mpc {
             status,
             path: SolvePath::Clarabel,
             iterations,
+            kkt_solves,
             polish,
         };
         let us = start.elapsed().as_secs_f64() * 1e6;
@@ -330,43 +417,63 @@ impl Mpc {
         Ok((decision, Some(plan)))
     }
 
-    /// The warm path: the previous step's active set from its solution, repaired up to
-    /// `MAX_REPAIRS` times along the failed certificates; None if nothing was certified.
+    /// The active-set path: KKT solves on guessed active sets, each certified or rejected (FORMULATION.md,
+    /// "Solver use"), in order: the previous step's set; the other recently certified sets, once
+    /// each; the previous set's repairs; the previous set shifted one step in time, with its
+    /// repairs; the structural guesses, once each, then their repairs. None if nothing certified.
     fn warm_solve(
         &self,
         nlp: &Nlp,
         d: &StepData,
+        kkt_solves: &mut u32,
     ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
-        let mut tried = Vec::new();
+        let mut search = Search::new(nlp, kkt_solves);
         if let Some(warm) = &self.warm {
-            // The previous set as it was, then shifted one step in time (built only if needed).
-            let sets = std::iter::once(warm.set.clone())
-                .chain(std::iter::once_with(|| warm.set.shifted(nlp)));
-            for set in sets {
-                if let Ok((cert, set)) = iterate(nlp, set, warm.y.clone(), WARM_SOLVES, &mut tried)
-                {
-                    return Some((cert, set, SolvePath::WarmActiveSet));
-                }
+            let start = |set: &ActiveSet| vec![(set.clone(), warm.y.clone())];
+            let mut previous = start(&warm.set);
+            let found = search
+                .run(&mut previous, WARM_FIRST)
+                .or_else(|| {
+                    let mut near: Vec<&(ActiveSet, f64)> = self.recent.iter().collect();
+                    near.sort_by(|a, b| {
+                        (a.1 - d.p_demand_kw)
+                            .abs()
+                            .total_cmp(&(b.1 - d.p_demand_kw).abs())
+                    });
+                    near.iter()
+                        .filter(|(set, _)| *set != warm.set)
+                        .take(RECENT_TRIES)
+                        .find_map(|(set, _)| search.run(&mut start(set), 1))
+                })
+                .or_else(|| search.run(&mut previous, WARM_SOLVES - WARM_FIRST))
+                .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), WARM_SOLVES));
+            if let Some((cert, set)) = found {
+                return Some((cert, set, SolvePath::WarmActiveSet));
             }
         }
-        let y0 = self.cold_start(nlp, d);
         if nlp.n > COLD_MAX_HORIZON {
             return None;
         }
-        let mut budget = COLD_SOLVES;
-        for guess in ActiveSet::guesses(nlp, d.p_demand_kw) {
-            let before = tried.len();
-            if let Ok((cert, set)) = iterate(nlp, guess, y0.clone(), budget, &mut tried) {
-                return Some((cert, set, SolvePath::ColdActiveSet));
-            }
-            budget = budget.saturating_sub(tried.len() - before);
+        let (y0, beyond_capacity) = self.cold_start(nlp, d);
+        let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw);
+        if beyond_capacity {
+            // the saturated guess first
+            guesses.rotate_right(1);
         }
-        None
+        let mut budget = COLD_SOLVES;
+        let found = guesses.into_iter().find_map(|guess| {
+            let before = search.solves;
+            let found = search.run(&mut vec![(guess, y0.clone())], budget);
+            budget = budget.saturating_sub(search.solves - before);
+            found
+        });
+        found.map(|(cert, set)| (cert, set, SolvePath::ColdActiveSet))
     }
 
     /// The Newton start of the cold guess: the rule-based split's battery current and I_ex (the
-    /// SC powers follow from the pinned mismatches), no slack.
-    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> Vec<f64> {
+    /// SC powers follow from the pinned mismatches), no slack; and whether that split leaves more
+    /// than ε of the demand unserved at step 0 (a demand beyond what the HESS can serve).
+    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> (Vec<f64>, bool) {
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
         let rule = fallback::rule_based(&self.params, d, cos0);
         let mut y = vec![0.0; nlp.dim];
@@ -374,40 +481,10 @@ impl Mpc {
         if let Some(j) = nlp.iex {
             y[j] = rule.i_ex_amplitude.max(1e-3);
         }
-        y
-    }
-
-    /// Polish Clarabel's solution y0: KKT solves on the active sets read off its complementarity
-    /// at decreasing thresholds (each distinct set tried once); the first certified one wins.
-    fn polish(&self, nlp: &Nlp, y0: Vec<f64>) -> (Vec<f64>, Option<ActiveSet>, Polish) {
-        // Clarabel's nonnegative block, and the mismatches at its solution (for the sign of
-        // steps whose two mismatch rows are both inactive).
-        let sol = &self.solver.solution;
-        let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
-        let (slack, dual) = (&sol.s[nn.clone()], &sol.z[nn]);
-        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(&y0, k)).collect();
-        let mut tried: Vec<ActiveSet> = Vec::new();
-        let mut first_reason = None;
-        for tau in POLISH_THRESHOLDS {
-            let set = ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau);
-            if tried.contains(&set) {
-                continue;
-            }
-            match iterate(nlp, set, y0.clone(), 1 + MAX_REPAIRS, &mut tried) {
-                Ok((cert, set)) => {
-                    let polish = Polish::Certified {
-                        newton_iterations: cert.newton_iterations,
-                        dependent_rows: cert.dependent_rows,
-                    };
-                    return (cert.y, Some(set), polish);
-                }
-                Err(reason) => {
-                    first_reason.get_or_insert(reason);
-                }
-            }
-        }
-        let reason = first_reason.unwrap_or(Reject::Singular);
-        (y0, None, Polish::Rejected { reason })
+        let unserved = d.p_demand_kw
+            - self.params.limits.v_b * rule.i_b_applied / 1000.0
+            - d.v_sc * rule.i_sc / 1000.0;
+        (y, unserved.abs() > self.params.epsilon_kw)
     }
 
     /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.
@@ -469,11 +546,17 @@ impl Mpc {
             i_ex,
             p_sc_kw: p_sc,
         });
+        if let Some(set) = &set {
+            self.recent.retain(|(s, _)| s != set);
+            self.recent.insert(0, (set.clone(), d.p_demand_kw));
+            self.recent.truncate(RECENT_SETS);
+        }
         self.warm = set.map(|set| Warm { set, y: y.clone() });
         let diagnostics = Diagnostics {
             status: solved.status,
             path: solved.path,
             iterations: solved.iterations,
+            kkt_solves: solved.kkt_solves,
             polish: solved.polish,
             solve_time_us,
             objective: Some(plan.objective),
@@ -528,62 +611,112 @@ impl Mpc {
     }
 }
 
-/// KKT solves from `set` (Newton from `y`), at most `budget` of them, depth first along the
-/// failed certificates: each failure suggests, in order of preference, the dual-side update (a
-/// multiplier of the wrong sign: `active_set::next_set`), the single worst repair (add the most
-/// violated row, drop the most negative multiplier, pin / release a mismatch sign), and every
-/// violated row added at once; the first not tried yet is solved next (from the last Newton
-/// iterate), the others when a branch ends without a suggestion (Newton failed). Sets in `tried`
-/// are not solved again; every set solved is added to it. Only a certified point is returned;
-/// on failure, the first reason.
+/// Polish an interior-point solution y0 (Clarabel's or ours): KKT solves on the active sets read
+/// off its complementarity (`slack`, `dual`: rows in the order of `ActiveSet::from_complementarity`)
+/// at decreasing thresholds, each distinct set tried once and repaired along its certificate; the
+/// first certified one wins, else y0 is returned `Rejected`.
+fn polish(
+    nlp: &Nlp,
+    y0: Vec<f64>,
+    slack: &[f64],
+    dual: &[f64],
+    kkt_solves: &mut u32,
+) -> (Vec<f64>, Option<ActiveSet>, Polish) {
+    // The mismatches at y0 give the sign of steps whose two mismatch rows are both inactive.
+    let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(&y0, k)).collect();
+    let mut search = Search::new(nlp, kkt_solves);
+    for tau in POLISH_THRESHOLDS {
+        let set = ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau);
+        if let Some((cert, set)) = search.run(&mut vec![(set, y0.clone())], 1 + MAX_REPAIRS) {
+            let polish = Polish::Certified {
+                newton_iterations: cert.newton_iterations,
+                dependent_rows: cert.dependent_rows,
+            };
+            return (cert.y, Some(set), polish);
+        }
+    }
+    let reason = search.first_reason.unwrap_or(Reject::Singular);
+    (y0, None, Polish::Rejected { reason })
+}
+
+/// A depth-first search over active sets: KKT solves along the failed certificates. Each failure
+/// suggests, in order of preference, the dual-side update (a multiplier of the wrong sign:
+/// `active_set::next_set`), the single worst repair (add the most violated row, drop the most
+/// negative multiplier, pin / release a mismatch sign), and every violated row added at once;
+/// they are pushed on the stack the failed set came from, the preferred one on top (solved next,
+/// from the last Newton iterate), the others for when a branch ends without a suggestion. A set
+/// is solved once per search (`tried`), whichever stack it comes from. Only a certified point is
+/// returned.
 ///
 /// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
 /// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at
 /// tolerance 1e-8 can stop 1e-2 A inside the bound, with slack and dual of the same size, so no
 /// complementarity threshold marks the row active; the certificate then names it and one repair
 /// certifies the optimum (seeds 18 and 20 of the optimality tests).
-fn iterate(
-    nlp: &Nlp,
-    set: ActiveSet,
-    y: Vec<f64>,
-    budget: usize,
-    tried: &mut Vec<ActiveSet>,
-) -> Result<(active_set::Certified, ActiveSet), Reject> {
-    let mut first = None;
-    // Depth first: the preferred change is tried next; the alternatives are kept for when a
-    // branch ends without a suggestion (Newton failed, nothing left to repair).
-    let mut stack = vec![(set, y)];
-    let mut solves = 0;
-    while let Some((set, y)) = stack.pop() {
-        if solves == budget {
-            break;
+struct Search<'a> {
+    nlp: &'a Nlp,
+    tried: Vec<ActiveSet>,
+    /// KKT solves in this search.
+    solves: usize,
+    /// The step's count of KKT solves (diagnostics), incremented by each solve.
+    total: &'a mut u32,
+    /// Why the first rejected set was rejected.
+    first_reason: Option<Reject>,
+}
+
+/// Sets still to solve, each with its Newton start; the top is solved next.
+type Stack = Vec<(ActiveSet, Vec<f64>)>;
+
+impl<'a> Search<'a> {
+    fn new(nlp: &'a Nlp, total: &'a mut u32) -> Self {
+        Self {
+            nlp,
+            tried: Vec::new(),
+            solves: 0,
+            total,
+            first_reason: None,
         }
-        if tried.contains(&set) {
-            continue;
-        }
-        tried.push(set.clone());
-        solves += 1;
-        match active_set::solve(nlp, &set, &y) {
-            Ok(cert) => return Ok((cert, set)),
-            Err(failure) => {
-                first.get_or_insert(failure.reason);
-                let y = failure.y.unwrap_or(y);
-                let single = failure.repair.map(|r| {
-                    let mut s = set.clone();
-                    s.apply(r);
-                    s
-                });
-                // pushed in reverse order of preference
-                let (all, next) = (failure.all_violated.map(|s| *s), failure.next.map(|s| *s));
-                for next in [all, single, next].into_iter().flatten() {
-                    if !tried.contains(&next) {
-                        stack.push((next, y.clone()));
+    }
+
+    /// Solve from the top of `stack` until a set certifies or `budget` solves are spent; what is
+    /// left on the stack can be resumed by a later call.
+    fn run(
+        &mut self,
+        stack: &mut Stack,
+        budget: usize,
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        let mut spent = 0;
+        while spent < budget {
+            let (set, y) = stack.pop()?;
+            if self.tried.contains(&set) {
+                continue;
+            }
+            self.tried.push(set.clone());
+            self.solves += 1;
+            *self.total += 1;
+            spent += 1;
+            match active_set::solve(self.nlp, &set, &y) {
+                Ok(cert) => return Some((cert, set)),
+                Err(failure) => {
+                    self.first_reason.get_or_insert(failure.reason);
+                    let y = failure.y.unwrap_or(y);
+                    let single = failure.repair.map(|r| {
+                        let mut s = set.clone();
+                        s.apply(r);
+                        s
+                    });
+                    // pushed in reverse order of preference
+                    let (all, next) = (failure.all_violated.map(|s| *s), failure.next.map(|s| *s));
+                    for next in [all, single, next].into_iter().flatten() {
+                        if !self.tried.contains(&next) {
+                            stack.push((next, y.clone()));
+                        }
                     }
                 }
             }
         }
+        None
     }
-    Err(first.unwrap_or(Reject::Singular))
 }
 
 /// Step-0 balance fields of the diagnostics for a command (slack_kw is the step-0 |mismatch|
@@ -600,6 +733,7 @@ fn step0_balance(prm: &MpcParams, d: &StepData, c: &Command) -> Diagnostics {
         status: SolveStatus::Other,
         path: SolvePath::Clarabel,
         iterations: 0,
+        kkt_solves: 0,
         polish: Polish::NotRun,
         solve_time_us: 0.0,
         objective: None,

@@ -117,6 +117,9 @@ pub struct SolverSettings {
     pub polish: bool,
     /// Try the previous step's certified active set before running Clarabel.
     pub warm_active_set: bool,
+    /// When no active-set guess certifies, solve with our own interior-point method (polished
+    /// and certified) before running Clarabel (FORMULATION.md, "Solver use").
+    pub interior_point: bool,
 }
 
 impl Default for SolverSettings {
@@ -131,6 +134,7 @@ impl Default for SolverSettings {
             accept_almost_solved: true,
             polish: true,
             warm_active_set: true,
+            interior_point: true,
         }
     }
 }

@@ -50,6 +50,10 @@ pub struct SolverSummary {
     pub fallbacks: usize,
     /// Steps answered by the active-set path, warm or cold (Clarabel not run).
     pub active_set_steps: usize,
+    /// Steps answered by our interior point + polish (Clarabel not run).
+    pub interior_point_steps: usize,
+    /// Steps on which Clarabel ran.
+    pub clarabel_steps: usize,
     /// Steps whose Clarabel solution the polish could not certify (used unpolished).
     pub polish_rejected: usize,
 }
@@ -80,6 +84,7 @@ pub fn solver(r: &ArmResult) -> SolverSummary {
     let mut times: Vec<f64> = r.samples.iter().map(|s| s.solve_time_us).collect();
     times.sort_by(f64::total_cmp);
     let n = r.samples.len().max(1) as f64;
+    let count_path = |p: &str| r.samples.iter().filter(|s| s.solve_path == p).count();
     SolverSummary {
         solves: r.samples.len(),
         median_solve_us: percentile(&times, 0.5),
@@ -96,6 +101,8 @@ pub fn solver(r: &ArmResult) -> SolverSummary {
             .iter()
             .filter(|s| s.solve_path.ends_with("_active_set"))
             .count(),
+        interior_point_steps: count_path("interior_point"),
+        clarabel_steps: count_path("clarabel"),
         polish_rejected: r
             .samples
             .iter()

@@ -108,7 +108,7 @@ pub struct Sample {
     pub voltage_error_v: f64,
     pub solver_status: String,
     /// `warm_active_set` (previous step's active set, certified), `cold_active_set` (a structural
-    /// guess, certified) or `clarabel`.
+    /// guess, certified), `interior_point` (ours, polished and certified) or `clarabel`.
     pub solve_path: String,
     /// KKT polish after Clarabel / the warm solve: `certified`, `rejected_<reason>`, `not_run`.
     pub polish: String,

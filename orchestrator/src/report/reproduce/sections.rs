@@ -183,7 +183,7 @@ pub(super) fn energy_section(m: &mut String, s: &Summary) {
     let _ = writeln!(m, "\n## Energy per arm\n");
     let _ = writeln!(
         m,
-        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | active-set path, no Clarabel (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| arm | duration (s) | internal (kJ) | battery (kJ) | SC (kJ) | delivered (kJ) | losses (kJ) | unmet (kJ) | SoC_SC start → end | median / p99 solve (µs) | steps by active set / our IPM / Clarabel (%) | polish rejected | fallbacks | wall (s) | error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for x in &s.arms {
         let en = &x.energy;
@@ -191,9 +191,16 @@ pub(super) fn energy_section(m: &mut String, s: &Summary) {
             (Some(a), Some(b)) => format!("{a:.0} / {b:.0}"),
             _ => "no solves".into(),
         };
+        let share = |k: usize| 100.0 * k as f64 / x.solver.solves.max(1) as f64;
+        let paths = format!(
+            "{:.1} / {:.2} / {:.2}",
+            share(x.solver.active_set_steps),
+            share(x.solver.interior_point_steps),
+            share(x.solver.clarabel_steps)
+        );
         let _ = writeln!(
             m,
-            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {solve} | {:.1} | {} | {} | {:.1} | {} |",
+            "| {} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} → {:.3} | {solve} | {paths} | {} | {} | {:.1} | {} |",
             x.name,
             x.duration_s,
             en.internal_kj,
@@ -204,7 +211,6 @@ pub(super) fn energy_section(m: &mut String, s: &Summary) {
             en.unmet_kj,
             en.soc_sc_start,
             en.soc_sc_end,
-            100.0 * x.solver.active_set_steps as f64 / x.solver.solves.max(1) as f64,
             x.solver.polish_rejected,
             x.solver.fallbacks,
             x.wall_time_s,

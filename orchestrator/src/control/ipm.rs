@@ -1,0 +1,385 @@
+//! A primal-dual interior-point method for one step's smooth problem (`nlp.rs`), sized for it:
+//! dense Newton systems of `dim + N` unknowns (≈ 23 at N = 10), one Cholesky factorisation per
+//! iteration, Mehrotra's predictor–corrector. It is the cold solver ahead of Clarabel
+//! (FORMULATION.md, "Solver use"): its answer is never returned as it is, only through the polish
+//! (the active set read off its complementarity, solved and certified by `active_set.rs`), so it
+//! cannot change the optimum, only how fast it is found. Clarabel stays the fallback and the
+//! reference of the tests.
+//!
+//! Variables `x = (y, a)`: the smooth problem's y and the L1 balance's epigraph `a_k ≥ |m_k|`
+//! (the one reformulation the smooth form leaves to its active sets). Rows `g_r(x) ≤ 0`, in the
+//! order of the conic program's nonnegative block so that `ActiveSet::from_complementarity` reads
+//! either solver: `m_k − a_k`, `−m_k − a_k` (k = 0..N−1, interleaved), `Σ a_k − s − ε`, then
+//! every [`Nlp::ineqs`] row.
+
+use super::nlp::{Ineq, Nlp};
+
+/// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
+/// (N = 10) it takes 12–25.
+const MAX_ITER: u32 = 50;
+/// Fraction of the way to the boundary of s, z ≥ 0 (and of SC energy, I_ex > 0) a step may go.
+const STEP_FRACTION: f64 = 0.99;
+/// Stop when every row is feasible within this (its units: A, kW, kJ, A·steps), relative to
+/// 1 + its slack,
+const TOL_PRIMAL: f64 = 1e-9;
+/// the Lagrangian's gradient within this relative to the cost gradient's scale (loose: near the
+/// end the condensed Newton matrix is ill-conditioned, W = z/s spans ≈ 10²⁰, and the dual
+/// residual stalls at 10⁻⁸…10⁻⁶ relative on some instances while μ still falls; the polish only
+/// needs the active set, and its certificate is the acceptance test),
+const TOL_DUAL_REL: f64 = 1e-5;
+/// and the mean complementarity sᵀz / rows below this relative to the same scale. Active rows
+/// then have slack / dual ≈ μ / dual², far below the polish's thresholds.
+const TOL_GAP_REL: f64 = 1e-9;
+/// Diagonal added to the Newton matrix (relative to its largest diagonal entry): the epigraph
+/// and slack variables have no curvature of their own.
+const REGULARISATION: f64 = 1e-13;
+
+/// A converged interior point: `slack`, `dual` per row (order of the module doc).
+#[derive(Debug, Clone)]
+pub struct Solution {
+    pub y: Vec<f64>,
+    pub slack: Vec<f64>,
+    pub dual: Vec<f64>,
+    pub iterations: u32,
+}
+
+/// Why no interior point was returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Failure {
+    MaxIterations,
+    /// The Newton matrix was not positive definite, or a value was not finite.
+    Numerical,
+}
+
+/// The rows' fixed sparsity: row r has entries `col[start[r]..start[r + 1]]`.
+struct Pattern {
+    start: Vec<usize>,
+    col: Vec<usize>,
+}
+
+impl Pattern {
+    fn new(nlp: &Nlp) -> Self {
+        let (n, dim) = (nlp.n, nlp.dim);
+        let mut start = vec![0];
+        let mut col = Vec::new();
+        let mut close = |col: &mut Vec<usize>| start.push(col.len());
+        for k in 0..n {
+            for _ in 0..2 {
+                col.push(0);
+                col.extend(nlp.iex);
+                col.extend([nlp.p0 + k, dim + k]);
+                close(&mut col);
+            }
+        }
+        col.push(nlp.s);
+        col.extend((0..n).map(|k| dim + k));
+        close(&mut col);
+        for ineq in &nlp.ineqs {
+            match ineq {
+                Ineq::Linear { a, .. } => col.extend(a.iter().map(|&(j, _)| j)),
+                Ineq::ScCurrent { k, .. } => col.extend(nlp.p0..=nlp.p0 + k),
+            }
+            close(&mut col);
+        }
+        Self { start, col }
+    }
+
+    fn rows(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    fn range(&self, r: usize) -> std::ops::Range<usize> {
+        self.start[r]..self.start[r + 1]
+    }
+}
+
+/// Everything evaluated at one point: g, the rows' gradients (values on [`Pattern`]), the cost
+/// gradient, and the Lagrangian's Hessian in y (dense, column-major, dim × dim).
+struct Eval {
+    g: Vec<f64>,
+    jac: Vec<f64>,
+    grad: Vec<f64>,
+    hess: nalgebra::DMatrix<f64>,
+}
+
+fn evaluate(nlp: &Nlp, pat: &Pattern, x: &[f64], z: &[f64], ev: &mut Eval, row: &mut [f64]) {
+    let (n, dim) = (nlp.n, nlp.dim);
+    let y = &x[..dim];
+    ev.grad.fill(0.0);
+    nlp.cost_derivatives(y, &mut ev.grad[..dim], &mut ev.hess);
+    for k in 0..n {
+        let m = nlp.mismatch(y, k);
+        for (side, sign) in [(0, 1.0), (1, -1.0)] {
+            let r = 2 * k + side;
+            ev.g[r] = sign * m - x[dim + k];
+            let range = pat.range(r);
+            let vals = &mut ev.jac[range];
+            // ∇m_k: i_b, [I_ex], p_k (the pattern of `Pattern::new`), then −a_k.
+            let grad = nlp.mismatch_grad(k);
+            let used = if nlp.iex.is_some() {
+                &grad[..]
+            } else {
+                &grad[..1]
+            };
+            for (v, &(_, d)) in vals.iter_mut().zip(used) {
+                *v = sign * d;
+            }
+            let last = vals.len() - 1;
+            vals[last - 1] = sign * grad[2].1;
+            vals[last] = -1.0;
+        }
+    }
+    let b = 2 * n;
+    ev.g[b] = x[dim..].iter().sum::<f64>() - y[nlp.s] - nlp.epsilon;
+    let range = pat.range(b);
+    let vals = &mut ev.jac[range];
+    vals[0] = -1.0;
+    vals[1..].fill(1.0);
+    for i in 0..nlp.ineqs.len() {
+        let r = b + 1 + i;
+        ev.g[r] = nlp.ineq_value(i, y);
+        // The active rows' curvature enters the Lagrangian's Hessian with their multiplier.
+        nlp.ineq_derivatives(i, y, row, z[r], &mut ev.hess);
+        for idx in pat.range(r) {
+            ev.jac[idx] = row[pat.col[idx]];
+        }
+    }
+}
+
+/// In-place Cholesky factorisation of the dense symmetric `k` (row-major, size d, only the lower
+/// triangle read): L in the lower triangle. A pivot below `floor` fails (the matrix is positive
+/// definite in theory; a failure means numerical trouble and the caller hands over to Clarabel).
+fn cholesky(k: &mut [f64], d: usize, floor: f64) -> bool {
+    for i in 0..d {
+        for j in 0..=i {
+            let (rows_before, row_i) = k.split_at_mut(i * d);
+            let l_j = if j < i {
+                &rows_before[j * d..j * d + j]
+            } else {
+                &row_i[..j]
+            };
+            let dot: f64 = row_i[..j].iter().zip(l_j).map(|(a, b)| a * b).sum();
+            let v = row_i[j] - dot;
+            if j == i {
+                // also catches NaN
+                if v.is_nan() || v <= floor {
+                    return false;
+                }
+                row_i[i] = v.sqrt();
+            } else {
+                row_i[j] = v / rows_before[j * d + j];
+            }
+        }
+    }
+    true
+}
+
+/// Solve `L Lᵀ u = b` in place with the factor of [`cholesky`].
+fn cholesky_solve(l: &[f64], d: usize, b: &mut [f64]) {
+    for i in 0..d {
+        let row = &l[i * d..i * d + i];
+        let dot: f64 = row.iter().zip(&b[..i]).map(|(a, b)| a * b).sum();
+        b[i] = (b[i] - dot) / l[i * d + i];
+    }
+    for i in (0..d).rev() {
+        b[i] /= l[i * d + i];
+        let ui = b[i];
+        for (bj, lij) in b[..i].iter_mut().zip(&l[i * d..i * d + i]) {
+            *bj -= lij * ui;
+        }
+    }
+}
+
+/// The largest α ≤ 1 keeping `v + α dv` at least `1 − STEP_FRACTION` of v (v > 0).
+fn step_to_zero(v: &[f64], dv: &[f64]) -> f64 {
+    v.iter().zip(dv).fold(1.0f64, |a, (&v, &dv)| {
+        if dv < 0.0 {
+            a.min(-STEP_FRACTION * v / dv)
+        } else {
+            a
+        }
+    })
+}
+
+/// Solve the step's problem from `y_start` (in the domain: every E_k > 0, I_ex > 0).
+pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
+    let (n, dim) = (nlp.n, nlp.dim);
+    let nx = dim + n;
+    let pat = Pattern::new(nlp);
+    let m = pat.rows();
+
+    // Start: y as given; a_k just above |m_k|; slacks at least 1, duals 1.
+    let mut x = vec![0.0; nx];
+    x[..dim].copy_from_slice(y_start);
+    for k in 0..n {
+        x[dim + k] = nlp.mismatch(y_start, k).abs() + 1.0;
+    }
+    let mut ev = Eval {
+        g: vec![0.0; m],
+        jac: vec![0.0; pat.col.len()],
+        grad: vec![0.0; nx],
+        hess: nalgebra::DMatrix::zeros(dim, dim),
+    };
+    let mut row = vec![0.0; dim];
+    let mut z = vec![1.0; m];
+    evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+    let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
+
+    let mut kkt = vec![0.0; nx * nx];
+    let (mut r_d, mut r_p) = (vec![0.0; nx], vec![0.0; m]);
+    let (mut dx, mut ds, mut dz) = (vec![0.0; nx], vec![0.0; m], vec![0.0; m]);
+    let (mut dx_aff, mut ds_aff, mut dz_aff) = (vec![0.0; nx], vec![0.0; m], vec![0.0; m]);
+    let mut w = vec![0.0; m];
+    let mut r_c = vec![0.0; m];
+    let mut trial = vec![0.0; nx];
+
+    for iteration in 0..MAX_ITER {
+        // Residuals: r_d = ∇f + Jᵀz, r_p = g + s, μ = sᵀz / m.
+        r_d.copy_from_slice(&ev.grad);
+        for r in 0..m {
+            for idx in pat.range(r) {
+                r_d[pat.col[idx]] += ev.jac[idx] * z[r];
+            }
+            r_p[r] = ev.g[r] + s[r];
+        }
+        let mu = s.iter().zip(&z).map(|(s, z)| s * z).sum::<f64>() / m as f64;
+        let scale = nlp.gradient_scale(&ev.grad[..dim]);
+        let primal_ok = r_p
+            .iter()
+            .zip(&s)
+            .all(|(r, s)| r.abs() <= TOL_PRIMAL * (1.0 + s));
+        let dual_ok = r_d.iter().all(|r| r.abs() <= TOL_DUAL_REL * scale);
+        if primal_ok && dual_ok && mu <= TOL_GAP_REL * scale {
+            return Ok(Solution {
+                y: x[..dim].to_vec(),
+                slack: s,
+                dual: z,
+                iterations: iteration,
+            });
+        }
+        if !(mu.is_finite() && r_d.iter().all(|v| v.is_finite())) {
+            return Err(Failure::Numerical);
+        }
+
+        // Newton matrix ∇²L + Jᵀ W J (W = Z S⁻¹), factorised once for both directions.
+        kkt.fill(0.0);
+        for j in 0..dim {
+            // symmetric: column j of the Hessian is row j
+            kkt[j * nx..j * nx + dim].copy_from_slice(&ev.hess.as_slice()[j * dim..(j + 1) * dim]);
+        }
+        // Lower triangle only (row-major: row ≥ column); each row's columns are increasing.
+        for r in 0..m {
+            w[r] = z[r] / s[r];
+            let range = pat.range(r);
+            let (cols, vals) = (&pat.col[range.clone()], &ev.jac[range]);
+            for (a, (&ca, &ja)) in cols.iter().zip(vals).enumerate() {
+                let va = w[r] * ja;
+                let row = &mut kkt[ca * nx..ca * nx + ca + 1];
+                for (&cb, &jb) in cols[..=a].iter().zip(&vals[..=a]) {
+                    row[cb] += va * jb;
+                }
+            }
+        }
+        let biggest = (0..nx).fold(1.0f64, |b, j| b.max(kkt[j * nx + j]));
+        for j in 0..nx {
+            kkt[j * nx + j] += REGULARISATION * biggest;
+        }
+        if !cholesky(&mut kkt, nx, 1e-300) {
+            return Err(Failure::Numerical);
+        }
+
+        // One direction for a complementarity target r_c (s∘z − σμ + corrections):
+        // (∇²L + JᵀWJ) Δx = −r_d − Jᵀ S⁻¹ (Z r_p − r_c), Δs = −r_p − J Δx, Δz = −S⁻¹ (r_c + Z Δs).
+        let direction = |r_c: &[f64], dx: &mut [f64], ds: &mut [f64], dz: &mut [f64]| {
+            for (d, r) in dx.iter_mut().zip(&r_d) {
+                *d = -r;
+            }
+            for r in 0..m {
+                let t = (z[r] * r_p[r] - r_c[r]) / s[r];
+                for idx in pat.range(r) {
+                    dx[pat.col[idx]] -= ev.jac[idx] * t;
+                }
+            }
+            cholesky_solve(&kkt, nx, dx);
+            for r in 0..m {
+                let range = pat.range(r);
+                let jv: f64 = pat.col[range.clone()]
+                    .iter()
+                    .zip(&ev.jac[range])
+                    .map(|(&c, &j)| j * dx[c])
+                    .sum();
+                ds[r] = -r_p[r] - jv;
+                dz[r] = -(r_c[r] + z[r] * ds[r]) / s[r];
+            }
+        };
+
+        // Predictor (affine scaling), then Mehrotra's centring and second-order correction.
+        for r in 0..m {
+            r_c[r] = s[r] * z[r];
+        }
+        direction(&r_c, &mut dx_aff, &mut ds_aff, &mut dz_aff);
+        if iteration == 0 {
+            // Starting point (Gertz and Wright's heuristic for QPs): the slacks and duals the
+            // affine step asks for, kept away from 0. z = 1 is far off for this cost (the
+            // slack's price ρ = 10⁴ per kW is what the balance rows' duals must carry).
+            for r in 0..m {
+                s[r] = (s[r] + ds_aff[r]).abs().max(1.0);
+                z[r] = (z[r] + dz_aff[r]).abs().max(1.0);
+            }
+            evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+            continue;
+        }
+        let alpha_aff = step_to_zero(&s, &ds_aff).min(step_to_zero(&z, &dz_aff));
+        let mu_aff = (0..m)
+            .map(|r| (s[r] + alpha_aff * ds_aff[r]) * (z[r] + alpha_aff * dz_aff[r]))
+            .sum::<f64>()
+            / m as f64;
+        let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
+        for r in 0..m {
+            r_c[r] = s[r] * z[r] + ds_aff[r] * dz_aff[r] - sigma * mu;
+        }
+        direction(&r_c, &mut dx, &mut ds, &mut dz);
+
+        // One step length for all (the nonlinear rows couple primal and dual), inside the
+        // cost's domain; halved while the point leaves it (rounding at the boundary).
+        let mut alpha = step_to_zero(&s, &ds)
+            .min(step_to_zero(&z, &dz))
+            .min(nlp.step_to_boundary(&x[..dim], &dx[..dim], STEP_FRACTION));
+        loop {
+            for j in 0..nx {
+                trial[j] = x[j] + alpha * dx[j];
+            }
+            if nlp.in_domain(&trial[..dim]) {
+                break;
+            }
+            alpha *= 0.5;
+            if alpha < 1e-12 {
+                return Err(Failure::Numerical);
+            }
+        }
+        x.copy_from_slice(&trial);
+        for r in 0..m {
+            s[r] += alpha * ds[r];
+            z[r] += alpha * dz[r];
+        }
+        evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+    }
+    Err(Failure::MaxIterations)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_a_small_system() {
+        // A = [[4, 2], [2, 3]], b = [2, 1] → u = [0.5, 0].
+        let mut a = vec![4.0, 2.0, 2.0, 3.0];
+        assert!(cholesky(&mut a, 2, 0.0));
+        let mut b = vec![2.0, 1.0];
+        cholesky_solve(&a, 2, &mut b);
+        assert!((b[0] - 0.5).abs() < 1e-15 && b[1].abs() < 1e-15, "{b:?}");
+        let mut singular = vec![1.0, 1.0, 1.0, 1.0];
+        assert!(!cholesky(&mut singular, 2, 1e-12));
+    }
+}
