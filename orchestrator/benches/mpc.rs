@@ -74,7 +74,9 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Solve times (µs) of both paths on the same problems, and what the new path did.
+/// Solve times (µs) of both paths on the same problems, and what the new path did (below each
+/// table row: the new path's steps by how they were solved, with median / p99 / max of the time,
+/// of the KKT solves on active sets and of the interior-point iterations).
 #[derive(Default)]
 struct Pair {
     new: Vec<f64>,
@@ -83,7 +85,8 @@ struct Pair {
     interior_point: usize,
     fallbacks: usize,
     max_diff: f64,
-    by_path: Vec<(&'static str, f64, u32)>,
+    /// Per step of the new path: how it was solved, time (µs), KKT solves, IPM iterations.
+    by_path: Vec<(SolvePath, f64, u32, u32)>,
 }
 
 impl Pair {
@@ -101,13 +104,9 @@ impl Pair {
         self.interior_point += usize::from(a.diagnostics.path == SolvePath::InteriorPoint);
         self.fallbacks += usize::from(a.diagnostics.fallback.is_some());
         self.new.push(a.diagnostics.solve_time_us);
-        if std::env::var_os("HESS_BENCH_PATHS").is_some() {
-            self.by_path.push((
-                a.diagnostics.path.name(),
-                a.diagnostics.solve_time_us,
-                a.diagnostics.kkt_solves,
-            ));
-        }
+        let g = &a.diagnostics;
+        self.by_path
+            .push((g.path, g.solve_time_us, g.kkt_solves, g.iterations));
         self.old.push(b.diagnostics.solve_time_us);
         self.max_diff = self
             .max_diff
@@ -161,43 +160,42 @@ impl Pair {
             self.fallbacks,
             self.max_diff
         );
-        if !self.by_path.is_empty() {
-            for name in [
-                "warm_active_set",
-                "cold_active_set",
-                "interior_point",
-                "clarabel",
-            ] {
-                let mut t: Vec<f64> = self
-                    .by_path
-                    .iter()
-                    .filter(|p| p.0 == name)
-                    .map(|p| p.1)
-                    .collect();
-                if t.is_empty() {
-                    continue;
-                }
-                t.sort_by(f64::total_cmp);
-                let over = t.iter().filter(|&&x| x > 50.0).count();
-                let mut k: Vec<f64> = self
-                    .by_path
-                    .iter()
-                    .filter(|p| p.0 == name)
-                    .map(|p| p.2 as f64)
-                    .collect();
-                k.sort_by(f64::total_cmp);
-                let over5 = k.iter().filter(|&&x| x > 5.0).count();
-                println!(
-                    "    {name:<16} {:>6} steps, median {:>7.1} p99 {:>7.1} max {:>7.1}, {over} over 50 µs; KKT solves median {} p99 {} max {}, {over5} over 5",
-                    t.len(),
-                    percentile(&t, 0.5),
-                    percentile(&t, 0.99),
-                    percentile(&t, 1.0),
-                    percentile(&k, 0.5),
-                    percentile(&k, 0.99),
-                    percentile(&k, 1.0)
-                );
+        // The new path by how each step was solved: share, time, and the work (deterministic).
+        for path in [
+            SolvePath::WarmActiveSet,
+            SolvePath::ColdActiveSet,
+            SolvePath::InteriorPoint,
+            SolvePath::Clarabel,
+        ] {
+            let pick = |f: fn(&(SolvePath, f64, u32, u32)) -> f64| {
+                let mut v: Vec<f64> = self.by_path.iter().filter(|p| p.0 == path).map(f).collect();
+                v.sort_by(f64::total_cmp);
+                v
+            };
+            let (t, k, it) = (pick(|p| p.1), pick(|p| p.2 as f64), pick(|p| p.3 as f64));
+            if t.is_empty() {
+                continue;
             }
+            let dist = |v: &[f64]| {
+                format!(
+                    "{:.0} / {:.0} / {:.0}",
+                    percentile(v, 0.5),
+                    percentile(v, 0.99),
+                    percentile(v, 1.0)
+                )
+            };
+            let iterations = if path == SolvePath::Clarabel || path == SolvePath::InteriorPoint {
+                format!(", iterations {}", dist(&it))
+            } else {
+                String::new()
+            };
+            println!(
+                "    {:<16} {:>5.1} % of steps | µs {:>19} | KKT solves {:>10}{iterations}",
+                path.name(),
+                100.0 * t.len() as f64 / self.by_path.len() as f64,
+                dist(&t),
+                dist(&k),
+            );
         }
         q(n, 0.5)
     }

@@ -186,10 +186,6 @@ impl ActiveSet {
         let dir: i8 = if p_demand_kw < 0.0 { -1 } else { 1 };
         let mut sigma = vec![0; n];
         sigma[0] = dir;
-        let upper = dir > 0;
-        let mut saturated: Vec<usize> = nlp.sc_current_rows(upper).collect();
-        saturated.push(nlp.battery_current_row(upper));
-        saturated.sort_unstable();
         [
             Self {
                 sigma,
@@ -201,12 +197,29 @@ impl ActiveSet {
                 balance: false,
                 ineqs: vec![0],
             },
-            Self {
-                sigma: vec![dir; n],
-                balance: true,
-                ineqs: saturated,
-            },
+            Self::saturated_from(nlp, dir, 0),
         ]
+    }
+
+    /// A demand beyond the battery's limit that the SC serves while its current allows: steps
+    /// before `first` pinned (the SC covers the rest), steps from `first` on short in the
+    /// demand's direction `dir` with the SC at its current limit; the battery at its limit, the
+    /// balance active, s > 0, an optimised I_ex at its minimum. `first = 0` is the third of [`ActiveSet::guesses`]; a peak along a
+    /// drive cycle is usually one with `first` > 0 (the SC current limit falls with v_SC).
+    pub fn saturated_from(nlp: &Nlp, dir: i8, first: usize) -> Self {
+        let upper = dir > 0;
+        let mut ineqs: Vec<usize> = nlp.sc_current_rows(upper).skip(first).collect();
+        ineqs.push(nlp.battery_current_row(upper));
+        // A larger injection would only lower the battery's mean current at its limit.
+        ineqs.extend(nlp.i_ex_min_row());
+        ineqs.sort_unstable();
+        Self {
+            sigma: (0..nlp.n)
+                .map(|k| if k < first { 0 } else { dir })
+                .collect(),
+            balance: true,
+            ineqs,
+        }
     }
 }
 

@@ -91,6 +91,13 @@ impl Pattern {
     fn range(&self, r: usize) -> std::ops::Range<usize> {
         self.start[r]..self.start[r + 1]
     }
+
+    /// Row r's entries `(column, value)`, values from `jac` (laid out on this pattern).
+    fn entries<'a>(&'a self, r: usize, jac: &'a [f64]) -> impl Iterator<Item = (usize, f64)> + 'a {
+        let range = self.range(r);
+        let cols = self.col[range.clone()].iter().copied();
+        cols.zip(jac[range].iter().copied())
+    }
 }
 
 /// Everything evaluated at one point: g, the rows' gradients (values on [`Pattern`]), the cost
@@ -146,6 +153,23 @@ fn evaluate(nlp: &Nlp, pat: &Pattern, x: &[f64], z: &[f64], ev: &mut Eval, row: 
     }
 }
 
+/// `aᵀb` with four partial sums: a single running sum is one long chain of dependent additions
+/// (latency-bound, ≈ 4 cycles each), the bulk of the factorisation's time at these sizes.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// In-place Cholesky factorisation of the dense symmetric `k` (row-major, size d, only the lower
 /// triangle read): L in the lower triangle. A pivot below `floor` fails (the matrix is positive
 /// definite in theory; a failure means numerical trouble and the caller hands over to Clarabel).
@@ -158,8 +182,7 @@ fn cholesky(k: &mut [f64], d: usize, floor: f64) -> bool {
             } else {
                 &row_i[..j]
             };
-            let dot: f64 = row_i[..j].iter().zip(l_j).map(|(a, b)| a * b).sum();
-            let v = row_i[j] - dot;
+            let v = row_i[j] - dot(&row_i[..j], l_j);
             if j == i {
                 // also catches NaN
                 if v.is_nan() || v <= floor {
@@ -177,9 +200,7 @@ fn cholesky(k: &mut [f64], d: usize, floor: f64) -> bool {
 /// Solve `L Lᵀ u = b` in place with the factor of [`cholesky`].
 fn cholesky_solve(l: &[f64], d: usize, b: &mut [f64]) {
     for i in 0..d {
-        let row = &l[i * d..i * d + i];
-        let dot: f64 = row.iter().zip(&b[..i]).map(|(a, b)| a * b).sum();
-        b[i] = (b[i] - dot) / l[i * d + i];
+        b[i] = (b[i] - dot(&l[i * d..i * d + i], &b[..i])) / l[i * d + i];
     }
     for i in (0..d).rev() {
         b[i] /= l[i * d + i];
@@ -237,8 +258,8 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
         // Residuals: r_d = ∇f + Jᵀz, r_p = g + s, μ = sᵀz / m.
         r_d.copy_from_slice(&ev.grad);
         for r in 0..m {
-            for idx in pat.range(r) {
-                r_d[pat.col[idx]] += ev.jac[idx] * z[r];
+            for (c, v) in pat.entries(r, &ev.jac) {
+                r_d[c] += v * z[r];
             }
             r_p[r] = ev.g[r] + s[r];
         }
@@ -296,18 +317,13 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
             }
             for r in 0..m {
                 let t = (z[r] * r_p[r] - r_c[r]) / s[r];
-                for idx in pat.range(r) {
-                    dx[pat.col[idx]] -= ev.jac[idx] * t;
+                for (c, v) in pat.entries(r, &ev.jac) {
+                    dx[c] -= v * t;
                 }
             }
             cholesky_solve(&kkt, nx, dx);
             for r in 0..m {
-                let range = pat.range(r);
-                let jv: f64 = pat.col[range.clone()]
-                    .iter()
-                    .zip(&ev.jac[range])
-                    .map(|(&c, &j)| j * dx[c])
-                    .sum();
+                let jv: f64 = pat.entries(r, &ev.jac).map(|(c, v)| v * dx[c]).sum();
                 ds[r] = -r_p[r] - jv;
                 dz[r] = -(r_c[r] + z[r] * ds[r]) / s[r];
             }

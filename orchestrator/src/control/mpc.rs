@@ -27,7 +27,6 @@ const MAX_REPAIRS: usize = 3;
 /// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
 /// on the structural guesses ([`ActiveSet::guesses`]) before it hands over to Clarabel.
 const WARM_SOLVES: usize = 4;
-const WARM_FIRST: usize = 4;
 const COLD_SOLVES: usize = 24;
 /// Distinct certified active sets kept (most recent first, with the demand they were certified
 /// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
@@ -428,11 +427,19 @@ impl Mpc {
         kkt_solves: &mut u32,
     ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
         let mut search = Search::new(nlp, kkt_solves);
+        let (y0, saturation) = self.cold_start(nlp, d);
+        let dir = if d.p_demand_kw < 0.0 { -1 } else { 1 };
+        // Beyond what the HESS can serve within the horizon: the saturated guess is tried early.
+        let saturated = saturation.map(|first| ActiveSet::saturated_from(nlp, dir, first));
         if let Some(warm) = &self.warm {
             let start = |set: &ActiveSet| vec![(set.clone(), warm.y.clone())];
             let mut previous = start(&warm.set);
             let found = search
-                .run(&mut previous, WARM_FIRST)
+                .run(&mut previous, WARM_SOLVES)
+                .or_else(|| {
+                    let set = saturated.as_ref()?;
+                    search.run(&mut vec![(set.clone(), y0.clone())], 1)
+                })
                 .or_else(|| {
                     let mut near: Vec<&(ActiveSet, f64)> = self.recent.iter().collect();
                     near.sort_by(|a, b| {
@@ -445,7 +452,6 @@ impl Mpc {
                         .take(RECENT_TRIES)
                         .find_map(|(set, _)| search.run(&mut start(set), 1))
                 })
-                .or_else(|| search.run(&mut previous, WARM_SOLVES - WARM_FIRST))
                 .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), WARM_SOLVES));
             if let Some((cert, set)) = found {
                 return Some((cert, set, SolvePath::WarmActiveSet));
@@ -454,12 +460,8 @@ impl Mpc {
         if nlp.n > COLD_MAX_HORIZON {
             return None;
         }
-        let (y0, beyond_capacity) = self.cold_start(nlp, d);
-        let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw);
-        if beyond_capacity {
-            // the saturated guess first
-            guesses.rotate_right(1);
-        }
+        let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
+        guesses.splice(0..0, saturated);
         let mut budget = COLD_SOLVES;
         let found = guesses.into_iter().find_map(|guess| {
             let before = search.solves;
@@ -471,9 +473,12 @@ impl Mpc {
     }
 
     /// The Newton start of the cold guess: the rule-based split's battery current and I_ex (the
-    /// SC powers follow from the pinned mismatches), no slack; and whether that split leaves more
-    /// than ε of the demand unserved at step 0 (a demand beyond what the HESS can serve).
-    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> (Vec<f64>, bool) {
+    /// SC powers follow from the pinned mismatches), no slack. And, for a demand the battery
+    /// cannot serve alone, the first step at which the SC, covering the rest at constant power,
+    /// would exceed its current limit (its limit in power falls with v_SC as it discharges), if
+    /// that happens within the horizon.
+    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> (Vec<f64>, Option<usize>) {
+        let (l, ts) = (&self.params.limits, self.params.ts);
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
         let rule = fallback::rule_based(&self.params, d, cos0);
         let mut y = vec![0.0; nlp.dim];
@@ -481,10 +486,16 @@ impl Mpc {
         if let Some(j) = nlp.iex {
             y[j] = rule.i_ex_amplitude.max(1e-3);
         }
-        let unserved = d.p_demand_kw
-            - self.params.limits.v_b * rule.i_b_applied / 1000.0
-            - d.v_sc * rule.i_sc / 1000.0;
-        (y, unserved.abs() > self.params.epsilon_kw)
+        // SC power (kW) the rest of the demand needs, against its limit at each step's voltage.
+        let p_sc = d.p_demand_kw - l.v_b * rule.i_b_applied / 1000.0;
+        let mut e = l.c_sc * d.v_sc * d.v_sc / 2000.0;
+        let saturation = (0..nlp.n).find(|_| {
+            let v = (2000.0 * e.max(0.0) / l.c_sc).sqrt();
+            e -= ts * p_sc;
+            p_sc > l.i_sc_max * v / 1000.0 + self.params.epsilon_kw
+                || p_sc < l.i_sc_min * v / 1000.0 - self.params.epsilon_kw
+        });
+        (y, saturation)
     }
 
     /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.

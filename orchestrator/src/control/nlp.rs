@@ -81,21 +81,22 @@ impl Nlp {
         let e0 = d.v_sc * d.v_sc / kappa;
         let ts = prm.ts;
 
-        let mut ineqs = vec![Ineq::Linear {
+        // 6N + 3 rows, + 2 for an optimised I_ex (the layout `row_one_step_earlier` knows).
+        let mut ineqs = Vec::with_capacity(6 * n + 5);
+        ineqs.push(Ineq::Linear {
             a: vec![(s, -1.0)],
             b: 0.0,
-        }];
+        });
         // SC SoC band: E_lo ≤ E_0 − T_s Σ_{j<k} p_j ≤ E_hi, k = 1..N.
         let (v_lo, v_hi) = sc_voltage_bounds(prm, d.v_sc);
         let (e_lo, e_hi) = (v_lo * v_lo / kappa, v_hi * v_hi / kappa);
         for k in 1..=n {
-            let sum: Vec<(usize, f64)> = (0..k).map(|j| (p0 + j, -ts)).collect();
             ineqs.push(Ineq::Linear {
-                a: sum.clone(),
+                a: (0..k).map(|j| (p0 + j, -ts)).collect(),
                 b: e_hi - e0,
             });
             ineqs.push(Ineq::Linear {
-                a: sum.iter().map(|&(j, v)| (j, -v)).collect(),
+                a: (0..k).map(|j| (p0 + j, ts)).collect(),
                 b: e0 - e_lo,
             });
         }
@@ -235,6 +236,11 @@ impl Nlp {
             r if r <= 6 * n + 2 => (r >= 4 * n + 5).then(|| r - 2),
             r => Some(r),
         }
+    }
+
+    /// Index in [`Nlp::ineqs`] of `I_ex ≥ I_ex,min` (optimised injection only; the last row).
+    pub fn i_ex_min_row(&self) -> Option<usize> {
+        self.iex.map(|_| self.ineqs.len() - 1)
     }
 
     /// Index in [`Nlp::ineqs`] of the battery current bound at the extreme cosine.
