@@ -24,10 +24,15 @@ const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
 /// Active-set repairs of each polish set.
 const MAX_REPAIRS: usize = 3;
 
-/// KKT solves the active-set path spends on the previous step's set (with its repairs) and then
-/// on the structural guesses ([`ActiveSet::guesses`]) before it hands over to Clarabel.
+/// KKT solves the active-set path spends on the previous step's set (with its repairs), and on
+/// it shifted one step, each; then on the structural guesses ([`ActiveSet::guesses`]) in all,
+/// before it hands over to our interior point (N ≤ 20) or Clarabel.
 const WARM_SOLVES: usize = 4;
-const COLD_SOLVES: usize = 24;
+/// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
+/// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
+/// 44 µs (MPC− / MPC+ 0.5 Hz / 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
+/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point).
+const COLD_SOLVES: usize = 12;
 /// Distinct certified active sets kept (most recent first, with the demand they were certified
 /// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
 /// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
@@ -44,8 +49,9 @@ const RECENT_TRIES: usize = 2;
 /// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
 const COLD_MAX_HORIZON: usize = 20;
 /// Our interior-point method runs up to this horizon (its Newton matrix is dense, O((2N)³) per
-/// iteration); above it Clarabel's sparse factorisation is the faster cold solver.
-const IPM_MAX_HORIZON: usize = 50;
+/// iteration). Mean over 1200 cold instances (three presets), ours / Clarabel, each + polish:
+/// 188–195 / 340–416 µs at N = 10, 534–561 / 732–780 at N = 20, 4036–4722 / 1982–2156 at N = 50.
+const IPM_MAX_HORIZON: usize = 20;
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
