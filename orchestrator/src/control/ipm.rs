@@ -109,7 +109,17 @@ struct Eval {
     hess: nalgebra::DMatrix<f64>,
 }
 
-fn evaluate(nlp: &Nlp, pat: &Pattern, x: &[f64], z: &[f64], ev: &mut Eval, row: &mut [f64]) {
+/// `first`: also the gradients of the linear rows, which do not change with x (later calls
+/// refresh only the SC current rows').
+fn evaluate(
+    nlp: &Nlp,
+    pat: &Pattern,
+    x: &[f64],
+    z: &[f64],
+    ev: &mut Eval,
+    row: &mut [f64],
+    first: bool,
+) {
     let (n, dim) = (nlp.n, nlp.dim);
     let y = &x[..dim];
     ev.grad.fill(0.0);
@@ -119,6 +129,9 @@ fn evaluate(nlp: &Nlp, pat: &Pattern, x: &[f64], z: &[f64], ev: &mut Eval, row: 
         for (side, sign) in [(0, 1.0), (1, -1.0)] {
             let r = 2 * k + side;
             ev.g[r] = sign * m - x[dim + k];
+            if !first {
+                continue;
+            }
             let range = pat.range(r);
             let vals = &mut ev.jac[range];
             // ∇m_k: i_b, [I_ex], p_k (the pattern of `Pattern::new`), then −a_k.
@@ -138,13 +151,17 @@ fn evaluate(nlp: &Nlp, pat: &Pattern, x: &[f64], z: &[f64], ev: &mut Eval, row: 
     }
     let b = 2 * n;
     ev.g[b] = x[dim..].iter().sum::<f64>() - y[nlp.s] - nlp.epsilon;
-    let range = pat.range(b);
-    let vals = &mut ev.jac[range];
-    vals[0] = -1.0;
-    vals[1..].fill(1.0);
-    for i in 0..nlp.ineqs.len() {
+    if first {
+        let vals = &mut ev.jac[pat.range(b)];
+        vals[0] = -1.0;
+        vals[1..].fill(1.0);
+    }
+    for (i, ineq) in nlp.ineqs.iter().enumerate() {
         let r = b + 1 + i;
         ev.g[r] = nlp.ineq_value(i, y);
+        if !first && matches!(ineq, Ineq::Linear { .. }) {
+            continue;
+        }
         // The active rows' curvature enters the Lagrangian's Hessian with their multiplier.
         nlp.ineq_derivatives(i, y, row, z[r], &mut ev.hess);
         for idx in pat.range(r) {
@@ -243,7 +260,7 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
     };
     let mut row = vec![0.0; dim];
     let mut z = vec![1.0; m];
-    evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+    evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, true);
     let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
 
     let mut kkt = vec![0.0; nx * nx];
@@ -342,7 +359,7 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
                 s[r] = (s[r] + ds_aff[r]).abs().max(1.0);
                 z[r] = (z[r] + dz_aff[r]).abs().max(1.0);
             }
-            evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+            evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, false);
             continue;
         }
         let alpha_aff = step_to_zero(&s, &ds_aff).min(step_to_zero(&z, &dz_aff));
@@ -378,7 +395,7 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
             s[r] += alpha * ds[r];
             z[r] += alpha * dz[r];
         }
-        evaluate(nlp, &pat, &x, &z, &mut ev, &mut row);
+        evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, false);
     }
     Err(Failure::MaxIterations)
 }
