@@ -295,19 +295,16 @@ fn solve_on_rows(
         }
     }
     let d = free.len();
-    let mut t = DMatrix::zeros(dim, d);
-    for (c, &j) in free.iter().enumerate() {
-        t[(j, c)] = 1.0;
-    }
+    // T's columns: the identity on the free variables, plus the pinned powers' dependence.
+    let mut t_cols: Vec<Vec<(usize, f64)>> = free.iter().map(|&j| vec![(j, 1.0)]).collect();
     for &k in &pinned {
         for (j, v) in nlp.mismatch_grad(k) {
-            if j != nlp.p0 + k {
+            if j != nlp.p0 + k && v != 0.0 {
                 // p_k = p_k + m_k(y): ∂p_k/∂y_j = ∂m_k/∂y_j for the free j.
-                t[(nlp.p0 + k, column[j])] += v;
+                t_cols[column[j]].push((nlp.p0 + k, v));
             }
         }
     }
-    let t_cols = sparse_columns(&t);
     let all_rows = set.ineqs.len() + usize::from(set.balance);
     let rows = independent.unwrap_or_else(|| {
         let mut rows = Vec::with_capacity(all_rows);
@@ -321,7 +318,7 @@ fn solve_on_rows(
     // Singular: retry once on an independent subset of the rows, if that is smaller.
     let singular = |y: &[f64]| {
         if m == all_rows {
-            let kept = independent_rows(nlp, set, &t, &rows, y);
+            let kept = independent_rows(nlp, set, &t_cols, &rows, y);
             if kept.len() < m {
                 return solve_on_rows(nlp, set, y0, Some(kept));
             }
@@ -422,9 +419,8 @@ fn solve_on_rows(
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
     let grad_scale = nlp.gradient_scale(&grad);
     // g_i(y) of every inequality, once (the SC band rows are O(N) each).
-    let values: Vec<f64> = (0..nlp.ineqs.len())
-        .map(|i| nlp.ineq_value(i, &y))
-        .collect();
+    let mut values = vec![0.0; nlp.ineqs.len()];
+    nlp.ineq_values(&y, &mut values);
     if let Err((reason, repair)) = certify(
         nlp,
         set,
@@ -454,19 +450,6 @@ fn solve_on_rows(
         newton_iterations: iterations,
         dependent_rows: (all_rows - m) as u32,
     })
-}
-
-/// The nonzeros `(row, value)` of each column of T.
-fn sparse_columns(t: &DMatrix<f64>) -> Vec<Vec<(usize, f64)>> {
-    t.column_iter()
-        .map(|c| {
-            c.iter()
-                .enumerate()
-                .filter(|(_, v)| **v != 0.0)
-                .map(|(r, v)| (r, *v))
-                .collect()
-        })
-        .collect()
 }
 
 /// `TᵀHT`, `JT`, `Tᵀg` with T given by its sparse columns: T is the identity on the free
@@ -507,11 +490,17 @@ fn reduce(
 fn independent_rows(
     nlp: &Nlp,
     set: &ActiveSet,
-    t: &DMatrix<f64>,
+    t_cols: &[Vec<(usize, f64)>],
     rows: &[Row],
     y: &[f64],
 ) -> Vec<Row> {
     let m = rows.len();
+    let mut t = DMatrix::zeros(nlp.dim, t_cols.len());
+    for (c, col) in t_cols.iter().enumerate() {
+        for &(r, v) in col {
+            t[(r, c)] += v;
+        }
+    }
     let mut jac = DMatrix::zeros(m, nlp.dim);
     // λ = 0: no curvature is added to this scratch Hessian.
     let mut scratch = DMatrix::zeros(nlp.dim, nlp.dim);

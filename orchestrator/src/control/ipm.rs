@@ -156,9 +156,9 @@ fn evaluate(
         vals[0] = -1.0;
         vals[1..].fill(1.0);
     }
+    nlp.ineq_values(y, &mut ev.g[b + 1..]);
     for (i, ineq) in nlp.ineqs.iter().enumerate() {
         let r = b + 1 + i;
-        ev.g[r] = nlp.ineq_value(i, y);
         if !first && matches!(ineq, Ineq::Linear { .. }) {
             continue;
         }

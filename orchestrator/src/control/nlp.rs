@@ -320,11 +320,7 @@ impl Nlp {
 
     fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: Option<&mut DMatrix<f64>>) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
-        let want = hess.is_some();
-        let mut none = DMatrix::zeros(0, 0);
-        let hess = hess.unwrap_or(&mut none);
         grad.fill(0.0);
-        hess.as_mut_slice().fill(0.0); // contiguous (nalgebra's fill walks it element-wise)
         // Battery loss R̂_s Σ (i_b + I_ex c_k)².
         let ie = self.i_ex(y);
         for &ck in &self.c {
@@ -339,19 +335,6 @@ impl Nlp {
         }
         // Step-0 SC loss.
         grad[p0] += 2.0 * self.beta0 * y[p0];
-        if want {
-            hess[(0, 0)] += 2.0 * self.r_s * n as f64;
-            if let Some(j) = self.iex {
-                let (sc, sc2) = self
-                    .c
-                    .iter()
-                    .fold((0.0, 0.0), |(a, b), ck| (a + ck, b + ck * ck));
-                hess[(0, j)] += 2.0 * self.r_s * sc;
-                hess[(j, 0)] = hess[(0, j)];
-                hess[(j, j)] += 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
-            }
-            hess[(p0, p0)] += 2.0 * self.beta0;
-        }
         // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N.
         // d_e[k−1] = ∂J/∂E_k, dd_e[k−1] = ∂²J/∂E_k² (through h and g).
         let mut d_e = vec![0.0; n];
@@ -368,15 +351,6 @@ impl Nlp {
                 grad[p0 + k] += 2.0 * a * pk / e;
                 d_e[k - 1] += -a * pk * pk / (e * e);
                 dd_e[k - 1] += 2.0 * a * pk * pk / e.powi(3);
-                if want {
-                    hess[(p0 + k, p0 + k)] += 2.0 * a / e;
-                    // ∂²g/∂p_k∂E_k · ∂E_k/∂p_j, j < k.
-                    let cross = -2.0 * a * pk / (e * e) * (-ts);
-                    for jdx in 0..k {
-                        hess[(p0 + k, p0 + jdx)] += cross;
-                        hess[(p0 + jdx, p0 + k)] += cross;
-                    }
-                }
             }
         }
         // Chain rule through E_k = E_0 − T_s Σ_{j<k} p_j: ∂/∂p_j = −T_s Σ_{k>j} ∂/∂E_k.
@@ -389,17 +363,66 @@ impl Nlp {
             suffix_d += d_e[j]; // E_{j+1} depends on p_j
             grad[p0 + j] += -ts * suffix_d;
         }
+        grad[self.s] += self.rho;
+        if let Some(hess) = hess {
+            self.hessian(y, &suffix_dd, hess);
+        }
+    }
+
+    /// The cost's Hessian (overwritten), given `suffix_dd[j] = Σ_{k > j} ∂²J/∂E_k²` (E_k indexed
+    /// from 1). Column-major; the SC powers' block is assigned column by column and only the
+    /// rest is zeroed (a full fill was an eighth of a KKT solve at N = 100).
+    fn hessian(&self, y: &[f64], suffix_dd: &[f64], hess: &mut DMatrix<f64>) {
+        let (n, p0, ts) = (self.n, self.p0, self.ts);
         let dim = hess.nrows();
-        for l in (0..n).filter(|_| want) {
-            // Σ_{k > max(j,l)} ∂²J/∂E_k² with E_k indexed from 1: entries k−1 ≥ max(j,l);
-            // column p0 + l, rows p0 .. p0 + n, as a slice (column-major storage).
-            let start = (p0 + l) * dim + p0;
-            let col = &mut hess.as_mut_slice()[start..start + n];
-            for (j, h) in col.iter_mut().enumerate() {
-                *h += ts * ts * suffix_dd[j.max(l)];
+        let h = hess.as_mut_slice();
+        for c in (0..p0).chain([self.s]) {
+            h[c * dim..(c + 1) * dim].fill(0.0);
+        }
+        for l in 0..n {
+            let col = &mut h[(p0 + l) * dim..(p0 + l + 1) * dim];
+            for r in (0..p0).chain([self.s]) {
+                col[r] = 0.0;
+            }
+            // Σ_{k > max(j,l)} ∂²J/∂E_k² for the row j: suffix_dd[l] for j < l, suffix_dd[j]
+            // for j ≥ l (two plain loops: the `max` of the indices kept it from vectorising).
+            let (before, after) = col[p0..p0 + n].split_at_mut(l);
+            let at_l = ts * ts * suffix_dd[l];
+            for v in before {
+                *v = at_l;
+            }
+            for (v, dd) in after.iter_mut().zip(&suffix_dd[l..n]) {
+                *v = ts * ts * dd;
             }
         }
-        grad[self.s] += self.rho;
+        // SC loss g(p_k, E_k) = α p_k² / E_k, k = 1..N−1: ∂²g/∂p_k², and ∂²g/∂p_k∂E_k · ∂E_k/∂p_j
+        // for j < k (column p0 + k, rows p0 .. p0 + k, contiguous; and its mirror in row p0 + k).
+        let mut e = self.e0;
+        for k in 1..n {
+            e -= ts * y[p0 + k - 1];
+            let (a, pk) = (self.alpha, y[p0 + k]);
+            h[(p0 + k) * dim + p0 + k] += 2.0 * a / e;
+            let cross = -2.0 * a * pk / (e * e) * (-ts);
+            for v in &mut h[(p0 + k) * dim + p0..(p0 + k) * dim + p0 + k] {
+                *v += cross;
+            }
+            for j in 0..k {
+                h[(p0 + j) * dim + p0 + k] += cross;
+            }
+        }
+        h[p0 * dim + p0] += 2.0 * self.beta0;
+        // Battery loss and λ2 / I_ex².
+        h[0] = 2.0 * self.r_s * n as f64;
+        if let Some(j) = self.iex {
+            let ie = y[j];
+            let (sc, sc2) = self
+                .c
+                .iter()
+                .fold((0.0, 0.0), |(a, b), ck| (a + ck, b + ck * ck));
+            h[j * dim] = 2.0 * self.r_s * sc; // (0, j)
+            h[j] = h[j * dim]; // (j, 0)
+            h[j * dim + j] = 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
+        }
     }
 
     /// g(y) of inequality i.
@@ -407,14 +430,45 @@ impl Nlp {
         match &self.ineqs[i] {
             Ineq::Linear { a, b } => a.iter().map(|&(j, v)| v * y[j]).sum::<f64>() - b,
             Ineq::ScCurrent { k, i_lim, upper } => {
-                let v = (self.kappa * self.energy(y, *k)).max(0.0).sqrt();
-                let pk = y[self.p0 + k];
-                if *upper {
-                    pk - i_lim * v / 1000.0
-                } else {
-                    i_lim * v / 1000.0 - pk
-                }
+                self.sc_current_value(y[self.p0 + k], self.energy(y, *k), *i_lim, *upper)
             }
+        }
+    }
+
+    /// g(y) of every inequality into `out` (length `ineqs.len()`), as [`Nlp::ineq_value`] row by
+    /// row but with the sums over the horizon taken once: the SC energy band and SC current rows
+    /// of step k depend on `Σ_{j<k} p_j`, O(N²) row by row (the bulk of a certificate at N = 100).
+    pub fn ineq_values(&self, y: &[f64], out: &mut [f64]) {
+        // partial[k] = Σ_{j<k} p_j
+        let mut partial = Vec::with_capacity(self.n + 1);
+        let mut acc = 0.0;
+        partial.push(acc);
+        for k in 0..self.n {
+            acc += y[self.p0 + k];
+            partial.push(acc);
+        }
+        for (i, (ineq, g)) in self.ineqs.iter().zip(out.iter_mut()).enumerate() {
+            *g = match ineq {
+                // the SC energy band of step k: the coefficients ∓T_s on p_0 … p_{k−1}
+                Ineq::Linear { a, b } if (1..=2 * self.n).contains(&i) => {
+                    a[0].1 * partial[a.len()] - b
+                }
+                Ineq::ScCurrent { k, i_lim, upper } => {
+                    let e = self.e0 - self.ts * partial[*k];
+                    self.sc_current_value(y[self.p0 + k], e, *i_lim, *upper)
+                }
+                Ineq::Linear { .. } => self.ineq_value(i, y),
+            };
+        }
+    }
+
+    /// The SC current row's g at p_k and E_k.
+    fn sc_current_value(&self, p_k: f64, e_k: f64, i_lim: f64, upper: bool) -> f64 {
+        let v = (self.kappa * e_k).max(0.0).sqrt();
+        if upper {
+            p_k - i_lim * v / 1000.0
+        } else {
+            i_lim * v / 1000.0 - p_k
         }
     }
 
@@ -595,6 +649,24 @@ mod tests {
             }
             // Step 1's two band rows of each band and step 0's SC current rows leave.
             assert_eq!(dropped, 6);
+        }
+    }
+
+    /// All rows at once give the row-by-row values (the sums over the horizon are only ordered
+    /// differently: rounding).
+    #[test]
+    fn all_rows_at_once_match_row_by_row() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (nlp, y) = setup(&prm);
+            let mut all = vec![0.0; nlp.ineqs.len()];
+            nlp.ineq_values(&y, &mut all);
+            for (i, g) in all.iter().enumerate() {
+                let one = nlp.ineq_value(i, &y);
+                assert!(
+                    (g - one).abs() <= 1e-9 * (1.0 + one.abs()),
+                    "row {i}: {g} vs {one}"
+                );
+            }
         }
     }
 
