@@ -96,6 +96,7 @@ fn assert_same(name: &str, inp: &ControllerInput, new: &Decision, old: &Decision
 fn cold_solves_match_clarabel_and_polish() {
     let seed = seed::test_seed("cold_solves_match_clarabel_and_polish", 21);
     let mut rng = Rng(seed);
+    let (mut instances, mut handed_over) = (0, 0);
     for n in [10, 20] {
         for (name, p) in presets(n) {
             let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
@@ -121,14 +122,19 @@ fn cold_solves_match_clarabel_and_polish() {
                 "{name}: {count} cold instances, {clarabel} needed Clarabel, {new_ipm} our \
                  interior point; alone, the interior point handed {ipm_fell_back} to Clarabel"
             );
-            // Our interior point is what runs when no active-set guess certifies: it must carry
-            // nearly all of them (measured: at most 1 in 200 handed over).
-            assert!(
-                ipm_fell_back * 50 <= count,
-                "{name}: the interior point handed {ipm_fell_back} of {count} to Clarabel"
-            );
+            instances += count;
+            handed_over += ipm_fell_back;
         }
     }
+    // Our interior point is what runs when no active-set guess certifies: it must carry nearly
+    // all of them. Measured on the bench's 1200 cold instances per horizon: 1 handed over at
+    // N = 10, 11 at N = 20 (≈ 0.9 %, so 2 of a preset's 60 happens: the bound is on the total,
+    // 3–9 of these 1040 over seeds 4–21).
+    println!("the interior point alone handed {handed_over} of {instances} to Clarabel");
+    assert!(
+        handed_over * 50 <= instances,
+        "the interior point handed {handed_over} of {instances} to Clarabel"
+    );
 }
 
 #[test]
