@@ -81,8 +81,6 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 struct Pair {
     new: Vec<f64>,
     old: Vec<f64>,
-    clarabel: usize,
-    interior_point: usize,
     fallbacks: usize,
     max_diff: f64,
     /// Per step of the new path: how it was solved, time (µs), KKT solves, IPM iterations.
@@ -100,8 +98,6 @@ impl Pair {
             let b = old.step(inp).expect("valid input");
             (new.step(inp).expect("valid input"), b)
         };
-        self.clarabel += usize::from(a.diagnostics.path == SolvePath::Clarabel);
-        self.interior_point += usize::from(a.diagnostics.path == SolvePath::InteriorPoint);
         self.fallbacks += usize::from(a.diagnostics.fallback.is_some());
         self.new.push(a.diagnostics.solve_time_us);
         let g = &a.diagnostics;
@@ -137,6 +133,12 @@ impl Pair {
         );
     }
 
+    /// Share of the new path's steps solved by `path` (%).
+    fn share(&self, path: SolvePath) -> f64 {
+        let k = self.by_path.iter().filter(|p| p.0 == path).count();
+        100.0 * k as f64 / self.by_path.len().max(1) as f64
+    }
+
     /// One table row; returns the new path's median (µs).
     fn row(&mut self, name: &str) -> f64 {
         self.new.sort_by(f64::total_cmp);
@@ -155,8 +157,8 @@ impl Pair {
             q(o, 0.5) / q(n, 0.5),
             q(o, 0.99) / q(n, 0.99),
             q(o, 1.0) / q(n, 1.0),
-            100.0 * self.clarabel as f64 / n.len() as f64,
-            100.0 * self.interior_point as f64 / n.len() as f64,
+            self.share(SolvePath::Clarabel),
+            self.share(SolvePath::InteriorPoint),
             self.fallbacks,
             self.max_diff
         );
@@ -192,7 +194,7 @@ impl Pair {
             println!(
                 "    {:<16} {:>5.1} % of steps | µs {:>19} | KKT solves {:>10}{iterations}",
                 path.name(),
-                100.0 * t.len() as f64 / self.by_path.len() as f64,
+                self.share(path),
                 dist(&t),
                 dist(&k),
             );

@@ -1,6 +1,7 @@
 //! The controller: one Clarabel solver built at construction, its data overwritten each step with
 //! `update_P/q/A/b` (the sparsity pattern and the cones never change, FORMULATION.md).
 
+use std::cell::OnceCell;
 use std::time::Instant;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
@@ -52,6 +53,15 @@ const COLD_MAX_HORIZON: usize = 20;
 /// iteration). Mean over 1200 cold instances (three presets), ours / Clarabel, each + polish:
 /// 188–195 / 340–416 µs at N = 10, 534–561 / 732–780 at N = 20, 4036–4722 / 1982–2156 at N = 50.
 const IPM_MAX_HORIZON: usize = 20;
+
+/// Where the cold guesses and the interior point start ([`Mpc::cold_start`]).
+struct ColdStart {
+    /// The Newton / interior-point start.
+    y: Vec<f64>,
+    /// The first step at which the SC would reach its current limit serving what the battery
+    /// cannot, if within the horizon.
+    saturation: Option<usize>,
+}
 
 /// The last certified solution: its active set is the first guess of the next step.
 #[derive(Debug, Clone)]
@@ -341,9 +351,10 @@ impl Mpc {
         let start = Instant::now();
         let nlp = Nlp::new(&self.params, &d);
         let mut kkt_solves = 0;
+        let cold = OnceCell::new();
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d, &mut kkt_solves)
+            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d, &cold, &mut kkt_solves)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
@@ -361,7 +372,7 @@ impl Mpc {
         }
         if self.params.solver.interior_point
             && nlp.n <= IPM_MAX_HORIZON
-            && let Ok(sol) = ipm::solve(&nlp, &self.cold_start(&nlp, &d).0)
+            && let Ok(sol) = ipm::solve(&nlp, &cold.get_or_init(|| self.cold_start(&nlp, &d)).y)
             && let (y, Some(set), polish) =
                 polish(&nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
         {
@@ -422,29 +433,37 @@ impl Mpc {
         Ok((decision, Some(plan)))
     }
 
-    /// The active-set path: KKT solves on guessed active sets, each certified or rejected (FORMULATION.md,
-    /// "Solver use"), in order: the previous step's set; the other recently certified sets, once
-    /// each; the previous set's repairs; the previous set shifted one step in time, with its
-    /// repairs; the structural guesses, once each, then their repairs. None if nothing certified.
+    /// The active-set path: KKT solves on guessed active sets, each certified or rejected
+    /// (FORMULATION.md, "Solver use"), in order: the previous step's set with its repairs; the
+    /// saturated guess, if the demand calls for one; the two recently certified sets nearest in
+    /// demand, once each; the previous set shifted one step in time, with its repairs; the
+    /// structural guesses with their repairs. None if nothing certified. `cold` holds the cold
+    /// start, computed on first use only (most steps certify the previous set) and shared with
+    /// the interior point.
     fn warm_solve(
         &self,
         nlp: &Nlp,
         d: &StepData,
+        cold: &OnceCell<ColdStart>,
         kkt_solves: &mut u32,
     ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
         let mut search = Search::new(nlp, kkt_solves);
-        let (y0, saturation) = self.cold_start(nlp, d);
+        let cold = || cold.get_or_init(|| self.cold_start(nlp, d));
         let dir = if d.p_demand_kw < 0.0 { -1 } else { 1 };
         // Beyond what the HESS can serve within the horizon: the saturated guess is tried early.
-        let saturated = saturation.map(|first| ActiveSet::saturated_from(nlp, dir, first));
+        let saturated = || {
+            cold()
+                .saturation
+                .map(|first| ActiveSet::saturated_from(nlp, dir, first))
+        };
         if let Some(warm) = &self.warm {
             let start = |set: &ActiveSet| vec![(set.clone(), warm.y.clone())];
             let mut previous = start(&warm.set);
             let found = search
                 .run(&mut previous, WARM_SOLVES)
                 .or_else(|| {
-                    let set = saturated.as_ref()?;
-                    search.run(&mut vec![(set.clone(), y0.clone())], 1)
+                    let set = saturated()?;
+                    search.run(&mut vec![(set, cold().y.clone())], 1)
                 })
                 .or_else(|| {
                     let mut near: Vec<&(ActiveSet, f64)> = self.recent.iter().collect();
@@ -467,11 +486,11 @@ impl Mpc {
             return None;
         }
         let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
-        guesses.splice(0..0, saturated);
+        guesses.splice(0..0, saturated());
         let mut budget = COLD_SOLVES;
         let found = guesses.into_iter().find_map(|guess| {
             let before = search.solves;
-            let found = search.run(&mut vec![(guess, y0.clone())], budget);
+            let found = search.run(&mut vec![(guess, cold().y.clone())], budget);
             budget = budget.saturating_sub(search.solves - before);
             found
         });
@@ -483,7 +502,7 @@ impl Mpc {
     /// cannot serve alone, the first step at which the SC, covering the rest at constant power,
     /// would exceed its current limit (its limit in power falls with v_SC as it discharges), if
     /// that happens within the horizon.
-    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> (Vec<f64>, Option<usize>) {
+    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> ColdStart {
         let (l, ts) = (&self.params.limits, self.params.ts);
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
         let rule = fallback::rule_based(&self.params, d, cos0);
@@ -501,7 +520,7 @@ impl Mpc {
             p_sc > l.i_sc_max * v / 1000.0 + self.params.epsilon_kw
                 || p_sc < l.i_sc_min * v / 1000.0 - self.params.epsilon_kw
         });
-        (y, saturation)
+        ColdStart { y, saturation }
     }
 
     /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.
