@@ -16,6 +16,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use super::dense;
 use super::nlp::Nlp;
 
 /// Which constraints hold with equality.
@@ -273,6 +274,185 @@ pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failur
     solve_on_rows(nlp, set, y0, None)
 }
 
+/// `y = T u`: the identity on the free variables u (every variable but the pinned steps' p_k),
+/// plus the pinned powers' dependence on i_b and I_ex (`p_k = p_k + m_k(y)`, so
+/// `∂p_k/∂y_j = ∂m_k/∂y_j`). Column c of T is `entries[start[c]..start[c + 1]]`, as (row, value);
+/// only the columns of i_b and I_ex have more than one entry.
+struct Reduction {
+    pinned: Vec<usize>,
+    start: Vec<usize>,
+    entries: Vec<(usize, f64)>,
+}
+
+impl Reduction {
+    fn new(nlp: &Nlp, set: &ActiveSet) -> Self {
+        let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
+        let is_pinned =
+            |j: usize| (nlp.p0..nlp.p0 + nlp.n).contains(&j) && set.sigma[j - nlp.p0] == 0;
+        let mut start = Vec::with_capacity(nlp.dim + 1);
+        let mut entries = Vec::with_capacity(nlp.dim + 2 * pinned.len());
+        for j in (0..nlp.dim).filter(|&j| !is_pinned(j)) {
+            start.push(entries.len());
+            entries.push((j, 1.0));
+            if j == 0 || Some(j) == nlp.iex {
+                for &k in &pinned {
+                    for (jj, v) in nlp.mismatch_grad(k) {
+                        if jj == j && v != 0.0 {
+                            entries.push((nlp.p0 + k, v));
+                        }
+                    }
+                }
+            }
+        }
+        start.push(entries.len());
+        Self {
+            pinned,
+            start,
+            entries,
+        }
+    }
+
+    /// Number of free variables d.
+    fn cols(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    fn col(&self, c: usize) -> &[(usize, f64)] {
+        &self.entries[self.start[c]..self.start[c + 1]]
+    }
+
+    /// `dy = T u` (dy overwritten).
+    fn expand(&self, u: &[f64], dy: &mut [f64]) {
+        dy.fill(0.0);
+        for (c, uc) in u.iter().enumerate().take(self.cols()) {
+            for &(r, v) in self.col(c) {
+                dy[r] += v * uc;
+            }
+        }
+    }
+
+    /// Put the pinned mismatches back to 0 (exact already after a step, the map being affine:
+    /// this removes rounding drift).
+    fn pin(&self, nlp: &Nlp, y: &mut [f64]) {
+        for &k in &self.pinned {
+            y[nlp.p0 + k] += nlp.mismatch(y, k);
+        }
+    }
+}
+
+/// The buffers of one KKT solve, kept across its Newton iterations.
+struct Newton {
+    grad: Vec<f64>,
+    hess: DMatrix<f64>,
+    jac: DMatrix<f64>,
+    cval: Vec<f64>,
+    row: Vec<f64>,
+    /// H T (dim × d, column-major).
+    ht: Vec<f64>,
+    /// The reduced KKT matrix (order d + m, column-major), LU-factored in place.
+    kkt: Vec<f64>,
+    swaps: Vec<usize>,
+    /// Right-hand side, then the solution (u, λ).
+    rhs: Vec<f64>,
+}
+
+impl Newton {
+    fn new(dim: usize, d: usize, m: usize) -> Self {
+        Self {
+            grad: vec![0.0; dim],
+            hess: DMatrix::zeros(dim, dim),
+            jac: DMatrix::zeros(m, dim),
+            cval: vec![0.0; m],
+            row: vec![0.0; dim],
+            ht: vec![0.0; dim * d],
+            kkt: vec![0.0; (d + m) * (d + m)],
+            swaps: vec![0; d + m],
+            rhs: vec![0.0; d + m],
+        }
+    }
+
+    /// The Newton step (u, λ) at y into `rhs`: `[TᵀHT (JT)ᵀ; JT 0] (u, λ) = −(Tᵀ∇J, c)`, with
+    /// `∇²L` including `λ_r ∇²g_r` of the previous multipliers. `None` when the matrix is
+    /// singular (a pivot below 1e-13 of the largest: an exactly zero one is rare in floating
+    /// point). T is sparse (at most 3 nonzeros per column, 2 more per pinned step), so the
+    /// products cost O(dim · nnz(T)) where dense ones cost O(d · dim²).
+    fn step(
+        &mut self,
+        nlp: &Nlp,
+        active: (&ActiveSet, &[Row], &[f64]),
+        t: &Reduction,
+        y: &[f64],
+    ) -> Option<()> {
+        let (dim, d, m) = (nlp.dim, t.cols(), active.1.len());
+        let n = d + m;
+        nlp.cost_derivatives(y, &mut self.grad, &mut self.hess);
+        self.fill_rows(nlp, active, y);
+        self.ht.fill(0.0);
+        self.kkt.fill(0.0);
+        let h = self.hess.as_slice();
+        for c in 0..d {
+            let mut g_u = 0.0;
+            for &(r, v) in t.col(c) {
+                let ht = &mut self.ht[c * dim..(c + 1) * dim];
+                for (x, hr) in ht.iter_mut().zip(&h[r * dim..(r + 1) * dim]) {
+                    *x += v * hr;
+                }
+                for i in 0..m {
+                    // (J T)_{i c} below the d × d block, and its transpose right of it
+                    self.kkt[c * n + d + i] += v * self.jac[(i, r)];
+                }
+                g_u += v * self.grad[r];
+            }
+            self.rhs[c] = -g_u;
+        }
+        for c2 in 0..d {
+            let ht = &self.ht[c2 * dim..(c2 + 1) * dim];
+            for c1 in 0..d {
+                self.kkt[c2 * n + c1] = t.col(c1).iter().map(|&(r, v)| v * ht[r]).sum();
+            }
+        }
+        for c in 0..d {
+            for i in 0..m {
+                self.kkt[(d + i) * n + c] = self.kkt[c * n + d + i];
+            }
+        }
+        for i in 0..m {
+            self.rhs[d + i] = -self.cval[i];
+        }
+        let (pmin, pmax) = dense::lu_factor(&mut self.kkt, n, &mut self.swaps);
+        // NaN fails too
+        if pmin > 1e-13 * pmax {
+            dense::lu_solve(&self.kkt, n, &self.swaps, &mut self.rhs);
+            Some(())
+        } else {
+            None
+        }
+    }
+
+    /// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of
+    /// the nonlinear rows to `hess`.
+    fn fill_rows(
+        &mut self,
+        nlp: &Nlp,
+        (set, rows, lambda): (&ActiveSet, &[Row], &[f64]),
+        y: &[f64],
+    ) {
+        for (r, row) in rows.iter().enumerate() {
+            self.row.fill(0.0);
+            self.cval[r] = match *row {
+                Row::Balance => balance_row(nlp, set, y, &mut self.row),
+                Row::Ineq(i) => {
+                    nlp.ineq_derivatives(i, y, &mut self.row, lambda[r], &mut self.hess);
+                    nlp.ineq_value(i, y)
+                }
+            };
+            for (j, v) in self.row.iter().enumerate() {
+                self.jac[(r, j)] = *v;
+            }
+        }
+    }
+}
+
 /// [`solve`] on the rows of `set`, or on `independent` (a subset of them) when a first attempt
 /// found the KKT matrix singular: the rows left out get multiplier 0, one valid choice when the
 /// multipliers are not unique; the certificate still checks every row of the full problem. Only
@@ -284,27 +464,8 @@ fn solve_on_rows(
     independent: Option<Vec<Row>>,
 ) -> Result<Certified, Failure> {
     let dim = nlp.dim;
-    let pinned: Vec<usize> = (0..nlp.n).filter(|&k| set.sigma[k] == 0).collect();
-    let mut column = vec![usize::MAX; dim];
-    let mut free = Vec::with_capacity(dim);
-    for (j, col) in column.iter_mut().enumerate() {
-        let is_pinned = (nlp.p0..nlp.p0 + nlp.n).contains(&j) && set.sigma[j - nlp.p0] == 0;
-        if !is_pinned {
-            *col = free.len();
-            free.push(j);
-        }
-    }
-    let d = free.len();
-    // T's columns: the identity on the free variables, plus the pinned powers' dependence.
-    let mut t_cols: Vec<Vec<(usize, f64)>> = free.iter().map(|&j| vec![(j, 1.0)]).collect();
-    for &k in &pinned {
-        for (j, v) in nlp.mismatch_grad(k) {
-            if j != nlp.p0 + k && v != 0.0 {
-                // p_k = p_k + m_k(y): ∂p_k/∂y_j = ∂m_k/∂y_j for the free j.
-                t_cols[column[j]].push((nlp.p0 + k, v));
-            }
-        }
-    }
+    let t = Reduction::new(nlp, set);
+    let d = t.cols();
     let all_rows = set.ineqs.len() + usize::from(set.balance);
     let rows = independent.unwrap_or_else(|| {
         let mut rows = Vec::with_capacity(all_rows);
@@ -318,67 +479,35 @@ fn solve_on_rows(
     // Singular: retry once on an independent subset of the rows, if that is smaller.
     let singular = |y: &[f64]| {
         if m == all_rows {
-            let kept = independent_rows(nlp, set, &t_cols, &rows, y);
+            let kept = independent_rows(nlp, set, &t, &rows, y);
             if kept.len() < m {
                 return solve_on_rows(nlp, set, y0, Some(kept));
             }
         }
         Err(Failure::plain(Reject::Singular))
     };
-    let pin = |y: &mut [f64]| {
-        for &k in &pinned {
-            y[nlp.p0 + k] += nlp.mismatch(y, k);
-        }
-    };
 
     let mut y = y0.to_vec();
-    pin(&mut y);
+    t.pin(nlp, &mut y);
     if !nlp.in_domain(&y) {
         return Err(Failure::plain(Reject::LeftDomain));
     }
     if m > d {
         return singular(&y);
     }
-    let mut grad = vec![0.0; dim];
-    let mut hess = DMatrix::zeros(dim, dim);
-    let mut jac = DMatrix::zeros(m, dim);
-    let mut cval = vec![0.0; m];
+    // the multipliers of the previous iterate (∇²L needs λ_i ∇²g_i)
     let mut lambda = vec![0.0; m];
+    let mut work = Newton::new(dim, d, m);
+    let mut dy = vec![0.0; dim];
     let mut trial = vec![0.0; dim];
     let mut iterations = 0;
     let mut converged = false;
     while iterations < MAX_NEWTON {
         iterations += 1;
-        nlp.cost_derivatives(&y, &mut grad, &mut hess);
-        // ∇²L needs λ_i ∇²g_i: the multipliers of the previous iterate.
-        fill_rows(nlp, set, &rows, &y, &lambda, &mut jac, &mut cval, &mut hess);
-        let (h_u, j_u, g_u) = reduce(&t_cols, &hess, &jac, &grad);
-        let mut kkt = DMatrix::zeros(d + m, d + m);
-        kkt.view_mut((0, 0), (d, d)).copy_from(&h_u);
-        kkt.view_mut((d, 0), (m, d)).copy_from(&j_u);
-        kkt.view_mut((0, d), (d, m)).copy_from(&j_u.transpose());
-        let mut rhs = DVector::zeros(d + m);
-        for c in 0..d {
-            rhs[c] = -g_u[c];
-        }
-        for r in 0..m {
-            rhs[d + r] = -cval[r];
-        }
-        let lu = kkt.lu();
-        // Relative pivot check: an exactly singular matrix is rare in floating point.
-        let diag = lu.u().diagonal();
-        let (pmax, pmin) = diag.iter().fold((0.0f64, f64::MAX), |(hi, lo), v| {
-            (hi.max(v.abs()), lo.min(v.abs()))
-        });
-        let Some(sol) = lu.solve(&rhs).filter(|_| pmin > 1e-13 * pmax) else {
+        if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
             return singular(&y);
-        };
-        let mut dy = vec![0.0; dim];
-        for (col, u) in t_cols.iter().zip(sol.iter()) {
-            for &(r, v) in col {
-                dy[r] += v * u;
-            }
         }
+        t.expand(&work.rhs[..d], &mut dy);
         let step = dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         // A full step from a poor start (a cold guess) can leave the domain (an SC energy ≤ 0,
         // I_ex ≤ 0) or land next to its boundary: shorten it to at most half the way there
@@ -388,7 +517,7 @@ fn solve_on_rows(
             for j in 0..dim {
                 trial[j] = y[j] + alpha * dy[j];
             }
-            pin(&mut trial); // exact already (the map is affine); removes rounding drift
+            t.pin(nlp, &mut trial);
             if nlp.in_domain(&trial) {
                 break;
             }
@@ -398,9 +527,7 @@ fn solve_on_rows(
             }
         }
         std::mem::swap(&mut y, &mut trial);
-        for r in 0..m {
-            lambda[r] = sol[d + r];
-        }
+        lambda.copy_from_slice(&work.rhs[d..]);
         let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         if step <= TOL_STEP_REL * scale {
             converged = true;
@@ -410,14 +537,14 @@ fn solve_on_rows(
     if !converged {
         return Err(Failure::plain(Reject::NoConvergence));
     }
-    // The certificate needs gradients only (λ = 0 adds no curvature to the scratch Hessian).
-    nlp.cost_gradient(&y, &mut grad);
-    let zeros = vec![0.0; m];
-    fill_rows(nlp, set, &rows, &y, &zeros, &mut jac, &mut cval, &mut hess);
-    let residual =
-        DVector::from_column_slice(&grad) + jac.transpose() * DVector::from_column_slice(&lambda);
+    // The certificate needs gradients only (λ = 0 adds no curvature).
+    nlp.cost_gradient(&y, &mut work.grad);
+    work.fill_rows(nlp, (set, &rows, &vec![0.0; m]), &y);
+    let residual = DVector::from_column_slice(&work.grad)
+        + work.jac.transpose() * DVector::from_column_slice(&lambda);
+    let pinned = &t.pinned;
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
-    let grad_scale = nlp.gradient_scale(&grad);
+    let grad_scale = nlp.gradient_scale(&work.grad);
     // g_i(y) of every inequality, once (the SC band rows are O(N) each).
     let mut values = vec![0.0; nlp.ineqs.len()];
     nlp.ineq_values(&y, &mut values);
@@ -426,13 +553,13 @@ fn solve_on_rows(
         set,
         &rows,
         &lambda,
-        (&pinned, &etas),
+        (pinned, &etas),
         (&y, &values),
         grad_scale,
     ) {
         // the dual-side update needs a primal feasible point: certify checks primal first
         let next = (reason == Reject::DualInfeasible)
-            .then(|| next_set(set, &rows, &lambda, (&pinned, &etas), grad_scale));
+            .then(|| next_set(set, &rows, &lambda, (pinned, &etas), grad_scale));
         let mut all = set.clone();
         for (i, _) in values.iter().enumerate().filter(|(_, g)| **g > TOL_PRIMAL) {
             all.apply(Repair::Add(i));
@@ -452,36 +579,6 @@ fn solve_on_rows(
     })
 }
 
-/// `TᵀHT`, `JT`, `Tᵀg` with T given by its sparse columns: T is the identity on the free
-/// variables plus the pinned SC powers' dependence on i_b and I_ex (at most 3 nonzeros per
-/// column, 2 more per pinned step), so this costs O(dim · nnz(T)) where the dense product cost
-/// O(d · dim²), the bulk of a KKT solve at N = 100.
-fn reduce(
-    t_cols: &[Vec<(usize, f64)>],
-    hess: &DMatrix<f64>,
-    jac: &DMatrix<f64>,
-    grad: &[f64],
-) -> (DMatrix<f64>, DMatrix<f64>, DVector<f64>) {
-    let (dim, d, m) = (hess.nrows(), t_cols.len(), jac.nrows());
-    let mut ht = DMatrix::zeros(dim, d);
-    let mut j_u = DMatrix::zeros(m, d);
-    let mut g_u = DVector::zeros(d);
-    for (c, col) in t_cols.iter().enumerate() {
-        for &(r, v) in col {
-            ht.column_mut(c).axpy(v, &hess.column(r), 1.0);
-            j_u.column_mut(c).axpy(v, &jac.column(r), 1.0);
-            g_u[c] += v * grad[r];
-        }
-    }
-    let mut h_u = DMatrix::zeros(d, d);
-    for (c1, col) in t_cols.iter().enumerate() {
-        for c2 in 0..d {
-            h_u[(c1, c2)] = col.iter().map(|&(r, v)| v * ht[(r, c2)]).sum();
-        }
-    }
-    (h_u, j_u, g_u)
-}
-
 /// The rows whose gradients in the free variables u (`y = T u`, at y) are independent of the
 /// rows before them: a greedy basis by modified Gram–Schmidt in row order, so the balance row
 /// (first) is kept and ν stays its multiplier. Which row of a dependent group is kept does not
@@ -490,26 +587,20 @@ fn reduce(
 fn independent_rows(
     nlp: &Nlp,
     set: &ActiveSet,
-    t_cols: &[Vec<(usize, f64)>],
+    t: &Reduction,
     rows: &[Row],
     y: &[f64],
 ) -> Vec<Row> {
     let m = rows.len();
-    let mut t = DMatrix::zeros(nlp.dim, t_cols.len());
-    for (c, col) in t_cols.iter().enumerate() {
-        for &(r, v) in col {
-            t[(r, c)] += v;
-        }
-    }
-    let mut jac = DMatrix::zeros(m, nlp.dim);
-    // λ = 0: no curvature is added to this scratch Hessian.
-    let mut scratch = DMatrix::zeros(nlp.dim, nlp.dim);
-    let (zeros, mut cval) = (vec![0.0; m], vec![0.0; m]);
-    fill_rows(nlp, set, rows, y, &zeros, &mut jac, &mut cval, &mut scratch);
     let mut basis: Vec<DVector<f64>> = Vec::with_capacity(m);
     let mut kept = Vec::with_capacity(m);
-    for (row, g) in rows.iter().zip((jac * t).row_iter()) {
-        let mut r = g.transpose();
+    let mut work = Newton::new(nlp.dim, 0, m);
+    work.fill_rows(nlp, (set, rows, &vec![0.0; m]), y);
+    for (i, row) in rows.iter().enumerate() {
+        // row i of J T
+        let mut r = DVector::from_fn(t.cols(), |c, _| {
+            t.col(c).iter().map(|&(j, v)| work.jac[(i, j)] * v).sum()
+        });
         let norm = r.norm();
         for q in &basis {
             r -= q * q.dot(&r);
@@ -521,35 +612,6 @@ fn independent_rows(
         }
     }
     kept
-}
-
-/// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of the
-/// nonlinear rows to `hess`.
-#[allow(clippy::too_many_arguments)]
-fn fill_rows(
-    nlp: &Nlp,
-    set: &ActiveSet,
-    rows: &[Row],
-    y: &[f64],
-    lambda: &[f64],
-    jac: &mut DMatrix<f64>,
-    cval: &mut [f64],
-    hess: &mut DMatrix<f64>,
-) {
-    let mut row_buf = vec![0.0; nlp.dim];
-    for (r, row) in rows.iter().enumerate() {
-        row_buf.fill(0.0);
-        cval[r] = match *row {
-            Row::Balance => balance_row(nlp, set, y, &mut row_buf),
-            Row::Ineq(i) => {
-                nlp.ineq_derivatives(i, y, &mut row_buf, lambda[r], hess);
-                nlp.ineq_value(i, y)
-            }
-        };
-        for (j, v) in row_buf.iter().enumerate() {
-            jac[(r, j)] = *v;
-        }
-    }
 }
 
 /// `Σ_{σ≠0} σ_k m_k − s − ε` and its gradient (into `row`, pre-zeroed).

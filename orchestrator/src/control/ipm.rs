@@ -12,6 +12,7 @@
 //! either solver: `m_k − a_k`, `−m_k − a_k` (k = 0..N−1, interleaved), `Σ a_k − s − ε`, then
 //! every [`Nlp::ineqs`] row.
 
+use super::dense::{cholesky, cholesky_solve};
 use super::nlp::{Ineq, Nlp};
 
 /// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
@@ -166,64 +167,6 @@ fn evaluate(
         nlp.ineq_derivatives(i, y, row, z[r], &mut ev.hess);
         for idx in pat.range(r) {
             ev.jac[idx] = row[pat.col[idx]];
-        }
-    }
-}
-
-/// `aᵀb` with four partial sums: a single running sum is one long chain of dependent additions
-/// (latency-bound, ≈ 4 cycles each), the bulk of the factorisation's time at these sizes.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// In-place Cholesky factorisation of the dense symmetric `k` (row-major, size d, only the lower
-/// triangle read): L in the lower triangle. A pivot below `floor` fails (the matrix is positive
-/// definite in theory; a failure means numerical trouble and the caller hands over to Clarabel).
-fn cholesky(k: &mut [f64], d: usize, floor: f64) -> bool {
-    for i in 0..d {
-        for j in 0..=i {
-            let (rows_before, row_i) = k.split_at_mut(i * d);
-            let l_j = if j < i {
-                &rows_before[j * d..j * d + j]
-            } else {
-                &row_i[..j]
-            };
-            let v = row_i[j] - dot(&row_i[..j], l_j);
-            if j == i {
-                // also catches NaN
-                if v.is_nan() || v <= floor {
-                    return false;
-                }
-                row_i[i] = v.sqrt();
-            } else {
-                row_i[j] = v / rows_before[j * d + j];
-            }
-        }
-    }
-    true
-}
-
-/// Solve `L Lᵀ u = b` in place with the factor of [`cholesky`].
-fn cholesky_solve(l: &[f64], d: usize, b: &mut [f64]) {
-    for i in 0..d {
-        b[i] = (b[i] - dot(&l[i * d..i * d + i], &b[..i])) / l[i * d + i];
-    }
-    for i in (0..d).rev() {
-        b[i] /= l[i * d + i];
-        let ui = b[i];
-        for (bj, lij) in b[..i].iter_mut().zip(&l[i * d..i * d + i]) {
-            *bj -= lij * ui;
         }
     }
 }
@@ -398,21 +341,4 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
         evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, false);
     }
     Err(Failure::MaxIterations)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn cholesky_solves_a_small_system() {
-        // A = [[4, 2], [2, 3]], b = [2, 1] → u = [0.5, 0].
-        let mut a = vec![4.0, 2.0, 2.0, 3.0];
-        assert!(cholesky(&mut a, 2, 0.0));
-        let mut b = vec![2.0, 1.0];
-        cholesky_solve(&a, 2, &mut b);
-        assert!((b[0] - 0.5).abs() < 1e-15 && b[1].abs() < 1e-15, "{b:?}");
-        let mut singular = vec![1.0, 1.0, 1.0, 1.0];
-        assert!(!cholesky(&mut singular, 2, 1e-12));
-    }
 }

@@ -16,6 +16,7 @@
 //! | `mpc.rs` | the controller: warm active set, else Clarabel (built once) + polish, else fallback |
 
 mod active_set;
+mod dense;
 mod fallback;
 mod ipm;
 mod mpc;
