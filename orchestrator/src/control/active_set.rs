@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::dense;
-use super::nlp::Nlp;
+use super::nlp::{Curvature, Nlp};
 
 /// Which constraints hold with equality.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -271,8 +271,21 @@ enum Row {
 /// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
 /// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
 pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
-    solve_on_rows(nlp, set, y0, None)
+    let r = solve_on_rows(nlp, set, y0, None);
+    if std::env::var("TRACE_KKT").as_deref() == Ok("1") {
+        let it = ITERS.with(|c| c.replace(0));
+        let what = match &r {
+            Ok(c) => format!("ok dep={}", c.dependent_rows),
+            Err(f) => format!("{:?}", f.reason),
+        };
+        eprintln!(
+            "KKT {what} newton={it} sigma={:?} bal={} ineqs={:?}",
+            set.sigma, set.balance, set.ineqs
+        );
+    }
+    r
 }
+thread_local! { static ITERS: std::cell::Cell<u32> = const { std::cell::Cell::new(0) }; }
 
 /// `y = T u`: the identity on the free variables u (every variable but the pinned steps' p_k),
 /// plus the pinned powers' dependence on i_b and I_ex (`p_k = p_k + m_k(y)`, so
@@ -343,7 +356,10 @@ impl Reduction {
 /// The buffers of one KKT solve, kept across its Newton iterations.
 struct Newton {
     grad: Vec<f64>,
-    hess: DMatrix<f64>,
+    /// ∇²L as an operator.
+    curv: Curvature,
+    /// A column of T, dense (length dim).
+    t_col: Vec<f64>,
     jac: DMatrix<f64>,
     cval: Vec<f64>,
     row: Vec<f64>,
@@ -360,7 +376,8 @@ impl Newton {
     fn new(dim: usize, d: usize, m: usize) -> Self {
         Self {
             grad: vec![0.0; dim],
-            hess: DMatrix::zeros(dim, dim),
+            curv: Curvature::default(),
+            t_col: vec![0.0; dim],
             jac: DMatrix::zeros(m, dim),
             cval: vec![0.0; m],
             row: vec![0.0; dim],
@@ -385,18 +402,18 @@ impl Newton {
     ) -> Option<()> {
         let (dim, d, m) = (nlp.dim, t.cols(), active.1.len());
         let n = d + m;
-        nlp.cost_derivatives(y, &mut self.grad, &mut self.hess);
+        nlp.cost_curvature(y, &mut self.grad, &mut self.curv);
         self.fill_rows(nlp, active, y);
-        self.ht.fill(0.0);
         self.kkt.fill(0.0);
-        let h = self.hess.as_slice();
         for c in 0..d {
+            self.t_col.fill(0.0);
+            for &(r, v) in t.col(c) {
+                self.t_col[r] = v;
+            }
+            self.curv
+                .apply(&self.t_col, &mut self.ht[c * dim..(c + 1) * dim]);
             let mut g_u = 0.0;
             for &(r, v) in t.col(c) {
-                let ht = &mut self.ht[c * dim..(c + 1) * dim];
-                for (x, hr) in ht.iter_mut().zip(&h[r * dim..(r + 1) * dim]) {
-                    *x += v * hr;
-                }
                 for i in 0..m {
                     // (J T)_{i c} below the d × d block, and its transpose right of it
                     self.kkt[c * n + d + i] += v * self.jac[(i, r)];
@@ -430,7 +447,7 @@ impl Newton {
     }
 
     /// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of
-    /// the nonlinear rows to `hess`.
+    /// the nonlinear rows to `curv`.
     fn fill_rows(
         &mut self,
         nlp: &Nlp,
@@ -442,7 +459,8 @@ impl Newton {
             self.cval[r] = match *row {
                 Row::Balance => balance_row(nlp, set, y, &mut self.row),
                 Row::Ineq(i) => {
-                    nlp.ineq_derivatives(i, y, &mut self.row, lambda[r], &mut self.hess);
+                    nlp.ineq_gradient(i, y, &mut self.row);
+                    self.curv.add_row(nlp, i, y, lambda[r]);
                     nlp.ineq_value(i, y)
                 }
             };
@@ -504,6 +522,7 @@ fn solve_on_rows(
     let mut converged = false;
     while iterations < MAX_NEWTON {
         iterations += 1;
+        ITERS.with(|c| c.set(c.get() + 1));
         if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
             return singular(&y);
         }

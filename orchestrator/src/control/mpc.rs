@@ -122,6 +122,9 @@ pub struct Mpc {
     warm: Option<Warm>,
     /// See [`RECENT_SETS`]: each set with the demand it was certified at (kW).
     recent: Vec<(ActiveSet, f64)>,
+    /// The last step's smooth problem: storage only (every field is recomputed each step), so
+    /// not part of [`MpcMemory`].
+    nlp: Option<Nlp>,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -199,6 +202,7 @@ impl Mpc {
             prev: None,
             warm: None,
             recent: Vec::new(),
+            nlp: None,
         })
     }
 
@@ -349,12 +353,34 @@ impl Mpc {
         };
         let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
         let start = Instant::now();
-        let nlp = Nlp::new(&self.params, &d);
+        // This step's problem written over the previous step's storage, taken out of `self`
+        // while the solve borrows it.
+        let nlp = match self.nlp.take() {
+            Some(mut nlp) => {
+                nlp.refresh(&self.params, &d);
+                nlp
+            }
+            None => Nlp::new(&self.params, &d),
+        };
+        let solved = self.solve_nlp(&nlp, &d, cos0, start);
+        self.nlp = Some(nlp);
+        Ok(solved)
+    }
+
+    /// [`Mpc::solve`] once the step's problem is built (`start`: when the solve began).
+    fn solve_nlp(
+        &mut self,
+        nlp: &Nlp,
+        d: &StepData,
+        cos0: f64,
+        start: Instant,
+    ) -> (Decision, Option<Plan>) {
+        let d = *d;
         let mut kkt_solves = 0;
         let cold = OnceCell::new();
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set, path)) = self.warm_solve(&nlp, &d, &cold, &mut kkt_solves)
+            && let Some((cert, set, path)) = self.warm_solve(nlp, &d, &cold, &mut kkt_solves)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
@@ -367,14 +393,14 @@ impl Mpc {
                 },
             };
             let us = start.elapsed().as_secs_f64() * 1e6;
-            let (decision, plan) = self.accept(&d, &nlp, cos0, cert.y, Some(set), solved, us);
-            return Ok((decision, Some(plan)));
+            let (decision, plan) = self.accept(&d, nlp, cos0, cert.y, Some(set), solved, us);
+            return (decision, Some(plan));
         }
         if self.params.solver.interior_point
             && nlp.n <= IPM_MAX_HORIZON
-            && let Ok(sol) = ipm::solve(&nlp, &cold.get_or_init(|| self.cold_start(&nlp, &d)).y)
+            && let Ok(sol) = ipm::solve(nlp, &cold.get_or_init(|| self.cold_start(nlp, &d)).y)
             && let (y, Some(set), polish) =
-                polish(&nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
+                polish(nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
@@ -384,8 +410,8 @@ impl Mpc {
                 polish,
             };
             let us = start.elapsed().as_secs_f64() * 1e6;
-            let (decision, plan) = self.accept(&d, &nlp, cos0, y, Some(set), solved, us);
-            return Ok((decision, Some(plan)));
+            let (decision, plan) = self.accept(&d, nlp, cos0, y, Some(set), solved, us);
+            return (decision, Some(plan));
         }
 
         problem::assemble(&self.layout, &self.params, &d, &mut self.data);
@@ -406,18 +432,18 @@ impl Mpc {
         };
         let usable = status == SolveStatus::Solved
             || (status == SolveStatus::AlmostSolved && self.params.solver.accept_almost_solved);
-        let y0 = usable.then(|| self.conic_solution(&nlp)).flatten();
+        let y0 = usable.then(|| self.conic_solution(nlp)).flatten();
         let Some(y0) = y0 else {
             let us = start.elapsed().as_secs_f64() * 1e6;
             let mut decision = self.fallback(&d, cos0, status, iterations, us);
             decision.diagnostics.kkt_solves = kkt_solves;
-            return Ok((decision, None));
+            return (decision, None);
         };
         let (y, set, polish) = if self.params.solver.polish {
             // Clarabel's nonnegative block (rows in the order the polish reads).
             let sol = &self.solver.solution;
             let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
-            polish(&nlp, y0, &sol.s[nn.clone()], &sol.z[nn], &mut kkt_solves)
+            polish(nlp, y0, &sol.s[nn.clone()], &sol.z[nn], &mut kkt_solves)
         } else {
             (y0, None, Polish::NotRun)
         };
@@ -429,8 +455,8 @@ impl Mpc {
             polish,
         };
         let us = start.elapsed().as_secs_f64() * 1e6;
-        let (decision, plan) = self.accept(&d, &nlp, cos0, y, set, solved, us);
-        Ok((decision, Some(plan)))
+        let (decision, plan) = self.accept(&d, nlp, cos0, y, set, solved, us);
+        (decision, Some(plan))
     }
 
     /// The active-set path: KKT solves on guessed active sets, each certified or rejected

@@ -10,7 +10,7 @@
 use nalgebra::DMatrix;
 
 use super::params::{Injection, MpcParams};
-use super::problem::{StepData, cosines, sc_voltage_bounds, soc_b_bounds, v_ref};
+use super::problem::{StepData, cosines_into, sc_voltage_bounds, soc_b_bounds, v_ref};
 
 /// An inequality `g(y) ≤ 0`.
 #[derive(Debug, Clone)]
@@ -60,15 +60,176 @@ pub struct Nlp {
     pub ineqs: Vec<Ineq>,
 }
 
+/// Writes the rows in order over the previous step's: the same parameters give the same rows
+/// (kinds, order, sparsity), only their values change, so a refresh allocates nothing (at
+/// N = 100 building the O(N²) SC band entries afresh was a third of a warm step).
+struct RowWriter<'a> {
+    ineqs: &'a mut Vec<Ineq>,
+    next: usize,
+}
+
+impl RowWriter<'_> {
+    fn linear(&mut self, a: impl Iterator<Item = (usize, f64)>, b: f64) {
+        match self.ineqs.get_mut(self.next) {
+            Some(Ineq::Linear { a: old_a, b: old_b }) => {
+                old_a.clear();
+                old_a.extend(a);
+                *old_b = b;
+            }
+            _ => {
+                self.ineqs.truncate(self.next);
+                self.ineqs.push(Ineq::Linear { a: a.collect(), b });
+            }
+        }
+        self.next += 1;
+    }
+
+    fn sc_current(&mut self, k: usize, i_lim: f64, upper: bool) {
+        let row = Ineq::ScCurrent { k, i_lim, upper };
+        match self.ineqs.get_mut(self.next) {
+            Some(old) => *old = row,
+            None => self.ineqs.push(row),
+        }
+        self.next += 1;
+    }
+
+    fn finish(self) {
+        self.ineqs.truncate(self.next);
+    }
+}
+
+/// ∇²L of the smooth problem as an operator. Its p-block (N × N) is dense, but it is a sum of
+/// suffix sums (the terms in E_k = E_0 − T_s Σ_{j<k} p_j), a diagonal and rank-one couplings, so
+/// a product costs O(N) where the dense matrix has N² entries: the active-set Newton step needs
+/// H only on the d columns of its reduction (`active_set.rs`), a handful at N = 100.
+#[derive(Debug, Clone, Default)]
+pub struct Curvature {
+    n: usize,
+    p0: usize,
+    dim: usize,
+    iex: Option<usize>,
+    /// The p-block's entry (j, l) from the E_k terms is `suffix[max(j, l)]`.
+    suffix: Vec<f64>,
+    /// The p-block's diagonal beyond that: 2β0 (k = 0), 2α / E_k (k ≥ 1).
+    diag: Vec<f64>,
+    /// `cross[k]` at the entries (j, k) and (k, j) for every j < k (∂²g_k/∂p_k∂E_k · ∂E_k/∂p_j).
+    cross: Vec<f64>,
+    /// i_b and I_ex: (i_b, i_b), (i_b, I_ex), (I_ex, I_ex).
+    h_bb: f64,
+    h_be: f64,
+    h_ee: f64,
+    /// Constant blocks (first index, size k, value h): h on every entry (j, l) with j, l in
+    /// first..first + k (the SC current rows' λ ∇²g, p_0 .. p_{k−1}).
+    blocks: Vec<(usize, usize, f64)>,
+}
+
+impl Curvature {
+    /// Add `weight · ∇²g_i` of a nonlinear row (an SC current bound; linear rows add nothing).
+    pub fn add_row(&mut self, nlp: &Nlp, i: usize, y: &[f64], weight: f64) {
+        if let (Ineq::ScCurrent { k, i_lim, upper }, true) = (&nlp.ineqs[i], weight != 0.0) {
+            let h = weight * nlp.sc_current_curvature(*k, *i_lim, *upper, y);
+            self.blocks.push((nlp.p0, *k, h));
+        }
+    }
+
+    /// `out = H v`.
+    pub fn apply(&self, v: &[f64], out: &mut [f64]) {
+        let (n, p0) = (self.n, self.p0);
+        out[..self.dim].fill(0.0);
+        out[0] = self.h_bb * v[0];
+        if let Some(j) = self.iex {
+            out[0] += self.h_be * v[j];
+            out[j] = self.h_be * v[0] + self.h_ee * v[j];
+        }
+        if n > 0 {
+            let (vp, op) = (&v[p0..p0 + n], &mut out[p0..p0 + n]);
+            // forward: prefix sums P_j = Σ_{l<j} v_l; backward: Q_j = Σ_{l>j} suffix[l] v_l and
+            // R_j = Σ_{k>j} cross[k] v_k.
+            let mut prefix = 0.0;
+            for j in 0..n {
+                op[j] = (self.suffix[j] + self.cross[j]) * prefix
+                    + (self.suffix[j] + self.diag[j]) * vp[j];
+                prefix += vp[j];
+            }
+            let (mut q, mut r) = (0.0, 0.0);
+            for j in (0..n).rev() {
+                op[j] += q + r;
+                q += self.suffix[j] * vp[j];
+                r += self.cross[j] * vp[j];
+            }
+        }
+        for &(first, k, h) in &self.blocks {
+            let sum: f64 = v[first..first + k].iter().sum();
+            for o in &mut out[first..first + k] {
+                *o += h * sum;
+            }
+        }
+    }
+
+    /// The dense matrix (overwritten; size dim × dim): the products with the unit vectors.
+    pub fn dense_into(&self, hess: &mut DMatrix<f64>) {
+        let dim = self.dim;
+        let mut e = vec![0.0; dim];
+        for c in 0..dim {
+            e[c] = 1.0;
+            self.apply(&e, &mut hess.as_mut_slice()[c * dim..(c + 1) * dim]);
+            e[c] = 0.0;
+        }
+    }
+
+    /// Add the constant blocks alone to a dense matrix.
+    fn add_blocks_into(&self, hess: &mut DMatrix<f64>) {
+        let dim = hess.nrows();
+        for &(first, k, h) in &self.blocks {
+            for l in first..first + k {
+                for v in &mut hess.as_mut_slice()[l * dim + first..l * dim + first + k] {
+                    *v += h;
+                }
+            }
+        }
+    }
+}
+
 impl Nlp {
     pub fn new(prm: &MpcParams, d: &StepData) -> Self {
+        let mut nlp = Self {
+            n: 0,
+            iex: None,
+            p0: 0,
+            s: 0,
+            dim: 0,
+            ts: 0.0,
+            r_s: 0.0,
+            beta0: 0.0,
+            alpha: 0.0,
+            kappa: 0.0,
+            lambda1: 0.0,
+            v_ref: 0.0,
+            n_lambda2: 0.0,
+            rho: 0.0,
+            epsilon: 0.0,
+            e0: 0.0,
+            p_d: 0.0,
+            kb: 0.0,
+            c: Vec::new(),
+            i_fixed: 0.0,
+            ineqs: Vec::new(),
+        };
+        nlp.refresh(prm, d);
+        nlp
+    }
+
+    /// This step's problem in place of the previous one's: every field recomputed, the rows'
+    /// storage reused ([`RowWriter`]).
+    pub fn refresh(&mut self, prm: &MpcParams, d: &StepData) {
         let l = &prm.limits;
         let n = prm.horizon;
         let optimised = matches!(prm.injection, Injection::Optimised { .. });
         let iex = optimised.then_some(1);
         let p0 = if optimised { 2 } else { 1 };
         let s = p0 + n;
-        let c = cosines(prm, d.t);
+        cosines_into(prm, d.t, &mut self.c);
+        let c = &self.c;
         let i_fixed = match prm.injection {
             Injection::Fixed { i_ex, .. } => i_ex,
             _ => 0.0,
@@ -82,77 +243,45 @@ impl Nlp {
         let ts = prm.ts;
 
         // 6N + 3 rows, + 2 for an optimised I_ex (the layout `row_one_step_earlier` knows).
-        let mut ineqs = Vec::with_capacity(6 * n + 5);
-        ineqs.push(Ineq::Linear {
-            a: vec![(s, -1.0)],
-            b: 0.0,
-        });
+        let mut rows = RowWriter {
+            ineqs: &mut self.ineqs,
+            next: 0,
+        };
+        rows.linear([(s, -1.0)].into_iter(), 0.0);
         // SC SoC band: E_lo ≤ E_0 − T_s Σ_{j<k} p_j ≤ E_hi, k = 1..N.
         let (v_lo, v_hi) = sc_voltage_bounds(prm, d.v_sc);
         let (e_lo, e_hi) = (v_lo * v_lo / kappa, v_hi * v_hi / kappa);
         for k in 1..=n {
-            ineqs.push(Ineq::Linear {
-                a: (0..k).map(|j| (p0 + j, -ts)).collect(),
-                b: e_hi - e0,
-            });
-            ineqs.push(Ineq::Linear {
-                a: (0..k).map(|j| (p0 + j, ts)).collect(),
-                b: e0 - e_lo,
-            });
+            rows.linear((0..k).map(|j| (p0 + j, -ts)), e_hi - e0);
+            rows.linear((0..k).map(|j| (p0 + j, ts)), e0 - e_lo);
         }
         // Step-0 SC current: v_0 is data.
-        ineqs.push(Ineq::Linear {
-            a: vec![(p0, 1.0)],
-            b: l.i_sc_max * d.v_sc / 1000.0,
-        });
-        ineqs.push(Ineq::Linear {
-            a: vec![(p0, -1.0)],
-            b: -l.i_sc_min * d.v_sc / 1000.0,
-        });
+        rows.linear([(p0, 1.0)].into_iter(), l.i_sc_max * d.v_sc / 1000.0);
+        rows.linear([(p0, -1.0)].into_iter(), -l.i_sc_min * d.v_sc / 1000.0);
         for k in 1..n {
-            ineqs.push(Ineq::ScCurrent {
-                k,
-                i_lim: l.i_sc_max,
-                upper: true,
-            });
-            ineqs.push(Ineq::ScCurrent {
-                k,
-                i_lim: l.i_sc_min,
-                upper: false,
-            });
+            rows.sc_current(k, l.i_sc_max, true);
+            rows.sc_current(k, l.i_sc_min, false);
         }
         // Battery current drawn, at the extreme cosines (I_ex ≥ 0).
         let c_max = c.iter().copied().fold(f64::MIN, f64::max);
         let c_min = c.iter().copied().fold(f64::MAX, f64::min);
-        let with_iex = |ib: f64, ie: f64| {
-            let mut a = vec![(0, ib)];
-            if let Some(j) = iex {
-                a.push((j, ie));
-            }
-            a
-        };
-        ineqs.push(Ineq::Linear {
-            a: with_iex(1.0, c_max),
-            b: l.i_b_max - i_fixed * c_max,
-        });
-        ineqs.push(Ineq::Linear {
-            a: with_iex(-1.0, -c_min),
-            b: -(l.i_b_min - i_fixed * c_min),
-        });
+        let with_iex = |ib: f64, ie: f64| [(0, ib)].into_iter().chain(iex.map(|j| (j, ie)));
+        rows.linear(with_iex(1.0, c_max), l.i_b_max - i_fixed * c_max);
+        rows.linear(with_iex(-1.0, -c_min), -(l.i_b_min - i_fixed * c_min));
         // Battery SoC band: k i_b + I_ex Σ_{j<k} c_j within the charge the band allows (A·steps).
         let (soc_lo, soc_hi) = soc_b_bounds(prm, d.soc_b);
         let per = 3600.0 * l.q_b_ah / ts;
         let mut partial = 0.0;
         for k in 1..=n {
             partial += c[k - 1];
-            ineqs.push(Ineq::Linear {
-                a: with_iex(k as f64, partial),
-                b: (d.soc_b - soc_lo) * per - i_fixed * partial,
-            });
-            ineqs.push(Ineq::Linear {
-                a: with_iex(-(k as f64), -partial),
-                b: (soc_hi - d.soc_b) * per + i_fixed * partial,
-            });
+            rows.linear(
+                with_iex(k as f64, partial),
+                (d.soc_b - soc_lo) * per - i_fixed * partial,
+            );
+            rows.linear(
+                with_iex(-(k as f64), -partial),
+                (soc_hi - d.soc_b) * per + i_fixed * partial,
+            );
         }
         if let (
             Some(j),
@@ -161,39 +290,30 @@ impl Nlp {
             },
         ) = (iex, &prm.injection)
         {
-            ineqs.push(Ineq::Linear {
-                a: vec![(j, 1.0)],
-                b: *i_ex_max,
-            });
-            ineqs.push(Ineq::Linear {
-                a: vec![(j, -1.0)],
-                b: -i_ex_min,
-            });
+            rows.linear([(j, 1.0)].into_iter(), *i_ex_max);
+            rows.linear([(j, -1.0)].into_iter(), -i_ex_min);
         }
+        rows.finish();
 
-        Self {
-            n,
-            iex,
-            p0,
-            s,
-            dim: s + 1,
-            ts,
-            r_s: d.r_s_hat,
-            beta0: l.r_sc * (1000.0 / d.v_sc).powi(2),
-            alpha: l.r_sc * 1e6 / kappa,
-            kappa,
-            lambda1: prm.lambda1,
-            v_ref: v_ref(prm),
-            n_lambda2,
-            rho: prm.slack_weight_per_kw,
-            epsilon: prm.epsilon_kw,
-            e0,
-            p_d: d.p_demand_kw,
-            kb: l.v_b / 1000.0,
-            c,
-            i_fixed,
-            ineqs,
-        }
+        self.n = n;
+        self.iex = iex;
+        self.p0 = p0;
+        self.s = s;
+        self.dim = s + 1;
+        self.ts = ts;
+        self.r_s = d.r_s_hat;
+        self.beta0 = l.r_sc * (1000.0 / d.v_sc).powi(2);
+        self.alpha = l.r_sc * 1e6 / kappa;
+        self.kappa = kappa;
+        self.lambda1 = prm.lambda1;
+        self.v_ref = v_ref(prm);
+        self.n_lambda2 = n_lambda2;
+        self.rho = prm.slack_weight_per_kw;
+        self.epsilon = prm.epsilon_kw;
+        self.e0 = e0;
+        self.p_d = d.p_demand_kw;
+        self.kb = l.v_b / 1000.0;
+        self.i_fixed = i_fixed;
     }
 
     /// I_ex of y (the data value in fixed mode, 0 for MPC−).
@@ -309,16 +429,23 @@ impl Nlp {
 
     /// Gradient and Hessian of the cost at y (overwritten); y must be in the domain.
     pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
-        self.derivatives(y, grad, Some(hess));
+        let mut curv = Curvature::default();
+        self.derivatives(y, grad, Some(&mut curv));
+        curv.dense_into(hess);
     }
 
-    /// The gradient alone (the certificate needs no Hessian: at N = 100 the dense Hessian is
-    /// most of the cost of a call).
+    /// The gradient and the Hessian as an operator ([`Curvature`], O(N) per product; the
+    /// active-set Newton steps need it on a handful of directions only).
+    pub fn cost_curvature(&self, y: &[f64], grad: &mut [f64], curv: &mut Curvature) {
+        self.derivatives(y, grad, Some(curv));
+    }
+
+    /// The gradient alone (the certificate needs no Hessian).
     pub fn cost_gradient(&self, y: &[f64], grad: &mut [f64]) {
         self.derivatives(y, grad, None);
     }
 
-    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: Option<&mut DMatrix<f64>>) {
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], curv: Option<&mut Curvature>) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
         grad.fill(0.0);
         // Battery loss R̂_s Σ (i_b + I_ex c_k)².
@@ -364,64 +491,50 @@ impl Nlp {
             grad[p0 + j] += -ts * suffix_d;
         }
         grad[self.s] += self.rho;
-        if let Some(hess) = hess {
-            self.hessian(y, &suffix_dd, hess);
+        if let Some(curv) = curv {
+            self.curvature(y, &suffix_dd, curv);
         }
     }
 
     /// The cost's Hessian (overwritten), given `suffix_dd[j] = Σ_{k > j} ∂²J/∂E_k²` (E_k indexed
     /// from 1). Column-major; the SC powers' block is assigned column by column and only the
     /// rest is zeroed (a full fill was an eighth of a KKT solve at N = 100).
-    fn hessian(&self, y: &[f64], suffix_dd: &[f64], hess: &mut DMatrix<f64>) {
+    /// The pieces of ∇²J ([`Curvature`]): `suffix_dd[l]` = Σ_{k>l} ∂²J/∂E_k² (k = 1..N).
+    fn curvature(&self, y: &[f64], suffix_dd: &[f64], curv: &mut Curvature) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
-        let dim = hess.nrows();
-        let h = hess.as_mut_slice();
-        for c in (0..p0).chain([self.s]) {
-            h[c * dim..(c + 1) * dim].fill(0.0);
-        }
-        for l in 0..n {
-            let col = &mut h[(p0 + l) * dim..(p0 + l + 1) * dim];
-            for r in (0..p0).chain([self.s]) {
-                col[r] = 0.0;
-            }
-            // Σ_{k > max(j,l)} ∂²J/∂E_k² for the row j: suffix_dd[l] for j < l, suffix_dd[j]
-            // for j ≥ l (two plain loops: the `max` of the indices kept it from vectorising).
-            let (before, after) = col[p0..p0 + n].split_at_mut(l);
-            let at_l = ts * ts * suffix_dd[l];
-            for v in before {
-                *v = at_l;
-            }
-            for (v, dd) in after.iter_mut().zip(&suffix_dd[l..n]) {
-                *v = ts * ts * dd;
-            }
-        }
+        curv.n = n;
+        curv.p0 = p0;
+        curv.dim = self.dim;
+        curv.iex = self.iex;
+        curv.blocks.clear();
+        curv.suffix.clear();
+        curv.suffix
+            .extend(suffix_dd[..n].iter().map(|dd| ts * ts * dd));
+        curv.diag.clear();
+        curv.diag.resize(n, 0.0);
+        curv.cross.clear();
+        curv.cross.resize(n, 0.0);
         // SC loss g(p_k, E_k) = α p_k² / E_k, k = 1..N−1: ∂²g/∂p_k², and ∂²g/∂p_k∂E_k · ∂E_k/∂p_j
-        // for j < k (column p0 + k, rows p0 .. p0 + k, contiguous; and its mirror in row p0 + k).
+        // for every j < k.
         let mut e = self.e0;
         for k in 1..n {
             e -= ts * y[p0 + k - 1];
             let (a, pk) = (self.alpha, y[p0 + k]);
-            h[(p0 + k) * dim + p0 + k] += 2.0 * a / e;
-            let cross = -2.0 * a * pk / (e * e) * (-ts);
-            for v in &mut h[(p0 + k) * dim + p0..(p0 + k) * dim + p0 + k] {
-                *v += cross;
-            }
-            for j in 0..k {
-                h[(p0 + j) * dim + p0 + k] += cross;
-            }
+            curv.diag[k] = 2.0 * a / e;
+            curv.cross[k] = -2.0 * a * pk / (e * e) * (-ts);
         }
-        h[p0 * dim + p0] += 2.0 * self.beta0;
+        curv.diag[0] = 2.0 * self.beta0;
         // Battery loss and λ2 / I_ex².
-        h[0] = 2.0 * self.r_s * n as f64;
+        curv.h_bb = 2.0 * self.r_s * n as f64;
+        (curv.h_be, curv.h_ee) = (0.0, 0.0);
         if let Some(j) = self.iex {
             let ie = y[j];
             let (sc, sc2) = self
                 .c
                 .iter()
                 .fold((0.0, 0.0), |(a, b), ck| (a + ck, b + ck * ck));
-            h[j * dim] = 2.0 * self.r_s * sc; // (0, j)
-            h[j] = h[j * dim]; // (j, 0)
-            h[j * dim + j] = 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
+            curv.h_be = 2.0 * self.r_s * sc;
+            curv.h_ee = 2.0 * self.r_s * sc2 + 6.0 * self.n_lambda2 / ie.powi(4);
         }
     }
 
@@ -481,6 +594,17 @@ impl Nlp {
         weight: f64,
         hess: &mut DMatrix<f64>,
     ) {
+        self.ineq_gradient(i, y, row);
+        let mut block = Curvature {
+            p0: self.p0,
+            ..Curvature::default()
+        };
+        block.add_row(self, i, y, weight);
+        block.add_blocks_into(hess);
+    }
+
+    /// ∇g_i(y) into `row` (overwritten, length dim).
+    pub fn ineq_gradient(&self, i: usize, y: &[f64], row: &mut [f64]) {
         row.fill(0.0);
         match &self.ineqs[i] {
             Ineq::Linear { a, .. } => {
@@ -490,28 +614,25 @@ impl Nlp {
             }
             Ineq::ScCurrent { k, i_lim, upper } => {
                 let (k, sign) = (*k, if *upper { 1.0 } else { -1.0 });
-                let e = self.energy(y, k);
-                let v = (self.kappa * e).sqrt();
-                // v(E) = √(κE): v' = κ / (2v), v'' = −κ² / (4v³); ∂E_k/∂p_j = −T_s for j < k.
+                let v = (self.kappa * self.energy(y, k)).sqrt();
+                // v(E) = √(κE): v' = κ / (2v); ∂E_k/∂p_j = −T_s for j < k.
                 let dv = self.kappa / (2.0 * v);
-                let ddv = -self.kappa * self.kappa / (4.0 * v.powi(3));
                 let scale = -sign * i_lim / 1000.0;
                 row[self.p0 + k] = sign;
                 for j in 0..k {
                     row[self.p0 + j] = scale * dv * (-self.ts);
                 }
-                if weight != 0.0 {
-                    let h = weight * scale * ddv * self.ts * self.ts;
-                    let dim = hess.nrows();
-                    for l in 0..k {
-                        let start = (self.p0 + l) * dim + self.p0;
-                        for v in &mut hess.as_mut_slice()[start..start + k] {
-                            *v += h;
-                        }
-                    }
-                }
             }
         }
+    }
+
+    /// ∂²g/∂p_j∂p_l of an SC current row (the same for every j, l < k): −(±) i_lim / 1000 ·
+    /// v''(E_k) T_s², with v'' = −κ² / (4v³).
+    fn sc_current_curvature(&self, k: usize, i_lim: f64, upper: bool, y: &[f64]) -> f64 {
+        let sign = if upper { 1.0 } else { -1.0 };
+        let v = (self.kappa * self.energy(y, k)).sqrt();
+        let ddv = -self.kappa * self.kappa / (4.0 * v.powi(3));
+        -sign * i_lim / 1000.0 * ddv * self.ts * self.ts
     }
 
     /// E_k (kJ), k = 1..N.

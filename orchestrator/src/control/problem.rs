@@ -52,10 +52,18 @@ pub fn soc_b_bounds(p: &MpcParams, soc_b: f64) -> (f64, f64) {
 
 /// Cosines `c_k = cos(2π f (t + k T_s))`, k = 0..N−1, at absolute time.
 pub fn cosines(p: &MpcParams, t: f64) -> Vec<f64> {
+    let mut c = Vec::with_capacity(p.horizon);
+    cosines_into(p, t, &mut c);
+    c
+}
+
+/// [`cosines`] into `c` (overwritten, its storage reused).
+pub fn cosines_into(p: &MpcParams, t: f64, c: &mut Vec<f64>) {
     let f = p.injection.f_hz();
-    (0..p.horizon)
-        .map(|k| (2.0 * std::f64::consts::PI * f * (t + k as f64 * p.ts)).cos())
-        .collect()
+    c.clear();
+    c.extend(
+        (0..p.horizon).map(|k| (2.0 * std::f64::consts::PI * f * (t + k as f64 * p.ts)).cos()),
+    );
 }
 
 /// Index layout of the solver variables and the row counts of each cone block.
