@@ -649,6 +649,7 @@ impl Nlp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DVector;
 
     fn setup(prm: &MpcParams) -> (Nlp, Vec<f64>) {
         let d = StepData {
@@ -788,6 +789,50 @@ mod tests {
                     "row {i}: {g} vs {one}"
                 );
             }
+        }
+    }
+
+    /// The operator with the SC current rows' curvature added equals the dense ∇²L (cost + the
+    /// weighted rows' Hessians, each checked against central differences below), a refreshed
+    /// problem equals a new one.
+    #[test]
+    fn curvature_operator_is_the_dense_lagrangian_hessian() {
+        for prm in [MpcParams::mpc_minus(), MpcParams::mpc_plus_0p05hz()] {
+            let (mut nlp, y) = setup(&prm);
+            let dim = nlp.dim;
+            let mut grad = vec![0.0; dim];
+            let mut dense = DMatrix::zeros(dim, dim);
+            nlp.cost_derivatives(&y, &mut grad, &mut dense);
+            let mut curv = Curvature::default();
+            nlp.cost_curvature(&y, &mut grad, &mut curv);
+            let mut row = vec![0.0; dim];
+            for i in nlp.sc_current_rows(true).chain(nlp.sc_current_rows(false)) {
+                let weight = 0.5 + i as f64;
+                nlp.ineq_derivatives(i, &y, &mut row, weight, &mut dense);
+                curv.add_row(&nlp, i, &y, weight);
+            }
+            let v: Vec<f64> = (0..dim).map(|j| ((j * 7 % 5) as f64) - 1.7).collect();
+            let mut hv = vec![0.0; dim];
+            curv.apply(&v, &mut hv);
+            let want = &dense * DVector::from_column_slice(&v);
+            for j in 0..dim {
+                assert!(
+                    (hv[j] - want[j]).abs() <= 1e-9 * (1.0 + want[j].abs()),
+                    "(H v)_{j}: {} vs {}",
+                    hv[j],
+                    want[j]
+                );
+            }
+            let other = StepData {
+                t: 11.0,
+                p_demand_kw: -80.0,
+                soc_b: 0.95,
+                v_sc: 300.0,
+                r_s_hat: 0.07,
+            };
+            nlp.refresh(&prm, &other);
+            let fresh = Nlp::new(&prm, &other);
+            assert_eq!(format!("{nlp:?}"), format!("{fresh:?}"));
         }
     }
 
