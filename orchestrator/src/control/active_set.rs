@@ -246,9 +246,12 @@ const TOL_PRIMAL: f64 = 1e-7;
 /// (the cost curvature in i_b is ≈ 1 W/A²), so this bounds the error of a certified point to
 /// ≈ 1e-5 A.
 const TOL_DUAL_REL: f64 = 1e-9;
-/// Newton stops when the step is below this (relative to max(1, |y|∞)); convergence is quadratic,
-/// so the point is then exact to ~1e-20 relative and one more solve would only confirm it.
-const TOL_STEP_REL: f64 = 1e-10;
+/// Newton stops when the step is below this (relative to max(1, |y|∞)). Convergence is quadratic
+/// with a small constant (typical steps on Manhattan: 2, 2e-4, 3e-12 A or kW), so the next step,
+/// the distance left to the exact KKT point, is then ≈ 1e-10 relative or less: three orders
+/// inside the certificate's tolerances, which are checked at the point returned. At 1e-10 the
+/// extra step to confirm it was a fifth of the loop's KKT work.
+const TOL_STEP_REL: f64 = 1e-6;
 /// An active row is dependent when its gradient (in the free variables) lies within this
 /// (relative to its norm) of the span of the rows before it. Exact dependence leaves rounding,
 /// ~1e-16.
@@ -271,21 +274,8 @@ enum Row {
 /// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
 /// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
 pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
-    let r = solve_on_rows(nlp, set, y0, None);
-    if std::env::var("TRACE_KKT").as_deref() == Ok("1") {
-        let it = ITERS.with(|c| c.replace(0));
-        let what = match &r {
-            Ok(c) => format!("ok dep={}", c.dependent_rows),
-            Err(f) => format!("{:?}", f.reason),
-        };
-        eprintln!(
-            "KKT {what} newton={it} sigma={:?} bal={} ineqs={:?}",
-            set.sigma, set.balance, set.ineqs
-        );
-    }
-    r
+    solve_on_rows(nlp, set, y0, None)
 }
-thread_local! { static ITERS: std::cell::Cell<u32> = const { std::cell::Cell::new(0) }; }
 
 /// `y = T u`: the identity on the free variables u (every variable but the pinned steps' p_k),
 /// plus the pinned powers' dependence on i_b and I_ex (`p_k = p_k + m_k(y)`, so
@@ -522,7 +512,6 @@ fn solve_on_rows(
     let mut converged = false;
     while iterations < MAX_NEWTON {
         iterations += 1;
-        ITERS.with(|c| c.set(c.get() + 1));
         if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
             return singular(&y);
         }
