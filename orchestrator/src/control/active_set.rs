@@ -426,14 +426,7 @@ impl Newton {
         for i in 0..m {
             self.rhs[d + i] = -self.cval[i];
         }
-        let (pmin, pmax) = dense::lu_factor(&mut self.kkt, n, &mut self.swaps);
-        // NaN fails too
-        if pmin > 1e-13 * pmax {
-            dense::lu_solve(&self.kkt, n, &self.swaps, &mut self.rhs);
-            Some(())
-        } else {
-            None
-        }
+        factor_and_solve(&mut self.kkt, n, &mut self.swaps, &mut self.rhs).then_some(())
     }
 
     /// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of
@@ -459,6 +452,18 @@ impl Newton {
             }
         }
     }
+}
+
+/// LU-factor `a` (order n) in place and solve `a x = b` in place; false when `a` is singular (a
+/// pivot below 1e-13 of the largest: an exactly zero one is rare in floating point; NaN fails
+/// too).
+fn factor_and_solve(a: &mut [f64], n: usize, swaps: &mut [usize], b: &mut [f64]) -> bool {
+    let (pmin, pmax) = dense::lu_factor(a, n, swaps);
+    let regular = pmin > 1e-13 * pmax;
+    if regular {
+        dense::lu_solve(a, n, swaps, b);
+    }
+    regular
 }
 
 /// [`solve`] on the rows of `set`, or on `independent` (a subset of them) when a first attempt
