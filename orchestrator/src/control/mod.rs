@@ -24,6 +24,7 @@ mod nlp;
 mod params;
 mod plan;
 mod problem;
+mod search;
 mod sparse;
 
 use serde::{Deserialize, Serialize};

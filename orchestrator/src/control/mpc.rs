@@ -6,13 +6,14 @@ use std::time::Instant;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
 
-use super::active_set::{self, ActiveSet};
+use super::active_set::ActiveSet;
 use super::fallback::{self, StoredPlan};
 use super::ipm;
 use super::nlp::Nlp;
 use super::params::MpcParams;
 use super::plan::Plan;
 use super::problem::{self, Layout, ProblemData, S_IB, S_IEX, S_P, S_S, StepData};
+use super::search::{Search, SetMemory, cold_start};
 use super::sparse::Pattern;
 use super::{
     Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Polish, Reject,
@@ -25,50 +26,10 @@ const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
 /// Active-set repairs of each polish set.
 const MAX_REPAIRS: usize = 3;
 
-/// KKT solves the active-set path spends on the previous step's set (with its repairs), and on
-/// it shifted one step, each; then on the structural guesses ([`ActiveSet::guesses`]) in all,
-/// before it hands over to our interior point (N ≤ 20) or Clarabel.
-const WARM_SOLVES: usize = 4;
-/// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
-/// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
-/// 44 µs (MPC− / MPC+ 0.5 Hz / 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
-/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point).
-const COLD_SOLVES: usize = 12;
-/// Distinct certified active sets kept (most recent first, with the demand they were certified
-/// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
-/// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
-/// between a few patterns, chiefly by demand (meeting it with the ε allowance at step 0; at a
-/// peak beyond what the HESS can serve, every step short with both currents at their limits),
-/// and each change between them cost the warm repairs and the cold guesses, 8–24 solves: most of
-/// the loop's p99.
-const RECENT_SETS: usize = 8;
-const RECENT_TRIES: usize = 2;
-/// The cold guesses are tried up to this horizon only. Above it they pay off too rarely: a solve
-/// costs O(N²) and far more with many active rows (the saturated guess at N = 100 has 101, a
-/// dense LU of ≈ 200 rows per Newton step); measured at N = 50 / 100 (`benches/mpc.rs`, cold)
-/// Clarabel was still needed on 53–81 % of instances, the median no better than Clarabel +
-/// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
-const COLD_MAX_HORIZON: usize = 20;
 /// Our interior-point method runs up to this horizon (its Newton matrix is dense, O((2N)³) per
 /// iteration). Mean over 1200 cold instances (three presets), ours / Clarabel, each + polish:
 /// 188–195 / 340–416 µs at N = 10, 534–561 / 732–780 at N = 20, 4036–4722 / 1982–2156 at N = 50.
 const IPM_MAX_HORIZON: usize = 20;
-
-/// Where the cold guesses and the interior point start ([`Mpc::cold_start`]).
-struct ColdStart {
-    /// The Newton / interior-point start.
-    y: Vec<f64>,
-    /// The first step at which the SC would reach its current limit serving what the battery
-    /// cannot, if within the horizon.
-    saturation: Option<usize>,
-}
-
-/// The last certified solution: its active set is the first guess of the next step.
-#[derive(Debug, Clone)]
-struct Warm {
-    set: ActiveSet,
-    y: Vec<f64>,
-}
 
 /// The memory of an [`Mpc`] between solves, in plain data (see [`Mpc::memory`]).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -119,9 +80,8 @@ pub struct Mpc {
     a_nz: Vec<f64>,
     solver: DefaultSolver<f64>,
     prev: Option<StoredPlan>,
-    warm: Option<Warm>,
-    /// See [`RECENT_SETS`]: each set with the demand it was certified at (kW).
-    recent: Vec<(ActiveSet, f64)>,
+    /// The active-set path's memory (certified sets).
+    sets: SetMemory,
     /// The last step's smooth problem: storage only (every field is recomputed each step), so
     /// not part of [`MpcMemory`].
     nlp: Option<Nlp>,
@@ -200,8 +160,7 @@ impl Mpc {
             data,
             solver,
             prev: None,
-            warm: None,
-            recent: Vec::new(),
+            sets: SetMemory::default(),
             nlp: None,
         })
     }
@@ -222,35 +181,21 @@ impl Mpc {
     /// cold Clarabel solve.
     pub fn reset(&mut self) {
         self.prev = None;
-        self.warm = None;
-        self.recent.clear();
+        self.sets = SetMemory::default();
     }
 
     /// What the next solve depends on besides its input: the stored plan (fallback) and the
     /// certified active set of the warm path. Restoring it with [`Mpc::restore_memory`] on an
     /// `Mpc` built from the same parameters makes the next solves identical (FMU states).
     pub fn memory(&self) -> MpcMemory {
+        let (warm, recent) = self.sets.to_memory();
         MpcMemory {
             prev: self
                 .prev
                 .as_ref()
                 .map(|p| (p.t0, p.i_b, p.i_ex, p.p_sc_kw.clone())),
-            warm: self.warm.as_ref().map(|w| WarmMemory {
-                sigma: w.set.sigma.clone(),
-                balance: w.set.balance,
-                ineqs: w.set.ineqs.clone(),
-                y: w.y.clone(),
-            }),
-            recent: self
-                .recent
-                .iter()
-                .map(|(s, p_demand_kw)| RecentMemory {
-                    sigma: s.sigma.clone(),
-                    balance: s.balance,
-                    ineqs: s.ineqs.clone(),
-                    p_demand_kw: *p_demand_kw,
-                })
-                .collect(),
+            warm,
+            recent,
         }
     }
 
@@ -276,53 +221,17 @@ impl Mpc {
                 r_s_hat: self.params.limits.r_s,
             },
         );
-        let set_fits = |sigma: &[i8], ineqs: &[usize]| {
-            sigma.len() == n
-                && sigma.iter().all(|s| (-1..=1).contains(s))
-                && ineqs.windows(2).all(|p| p[0] < p[1])
-                && ineqs.iter().all(|&i| i < nominal.ineqs.len())
-        };
-        let warm_fits = m.warm.as_ref().is_none_or(|w| {
-            set_fits(&w.sigma, &w.ineqs)
-                && w.y.len() == nominal.dim
-                && w.y.iter().all(|y| y.is_finite())
-        });
-        if !warm_fits
-            || m.recent.len() > RECENT_SETS
-            || m.recent
-                .iter()
-                .any(|r| !set_fits(&r.sigma, &r.ineqs) || !r.p_demand_kw.is_finite())
-        {
-            return Err(ControlError::InvalidParams(
-                "stored active set does not fit the horizon".into(),
-            ));
-        }
+        let sets =
+            SetMemory::from_memory(m.warm.as_ref(), &m.recent, &nominal).ok_or_else(|| {
+                ControlError::InvalidParams("stored active set does not fit the horizon".into())
+            })?;
         self.prev = m.prev.as_ref().map(|(t0, i_b, i_ex, p)| StoredPlan {
             t0: *t0,
             i_b: *i_b,
             i_ex: *i_ex,
             p_sc_kw: p.clone(),
         });
-        self.warm = m.warm.as_ref().map(|w| Warm {
-            set: ActiveSet {
-                sigma: w.sigma.clone(),
-                balance: w.balance,
-                ineqs: w.ineqs.clone(),
-            },
-            y: w.y.clone(),
-        });
-        self.recent = m
-            .recent
-            .iter()
-            .map(|r| {
-                let set = ActiveSet {
-                    sigma: r.sigma.clone(),
-                    balance: r.balance,
-                    ineqs: r.ineqs.clone(),
-                };
-                (set, r.p_demand_kw)
-            })
-            .collect();
+        self.sets = sets;
         Ok(())
     }
 
@@ -380,7 +289,9 @@ impl Mpc {
         let cold = OnceCell::new();
 
         if self.params.solver.warm_active_set
-            && let Some((cert, set, path)) = self.warm_solve(nlp, &d, &cold, &mut kkt_solves)
+            && let Some((cert, set, path)) =
+                self.sets
+                    .solve(&self.params, nlp, &d, &cold, &mut kkt_solves)
         {
             let solved = Solved {
                 status: SolveStatus::Solved,
@@ -398,7 +309,10 @@ impl Mpc {
         }
         if self.params.solver.interior_point
             && nlp.n <= IPM_MAX_HORIZON
-            && let Ok(sol) = ipm::solve(nlp, &cold.get_or_init(|| self.cold_start(nlp, &d)).y)
+            && let Ok(sol) = ipm::solve(
+                nlp,
+                &cold.get_or_init(|| cold_start(&self.params, nlp, &d)).y,
+            )
             && let (y, Some(set), polish) =
                 polish(nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
         {
@@ -457,96 +371,6 @@ impl Mpc {
         let us = start.elapsed().as_secs_f64() * 1e6;
         let (decision, plan) = self.accept(&d, nlp, cos0, y, set, solved, us);
         (decision, Some(plan))
-    }
-
-    /// The active-set path: KKT solves on guessed active sets, each certified or rejected
-    /// (FORMULATION.md, "Solver use"), in order: the previous step's set with its repairs; the
-    /// saturated guess, if the demand calls for one; the two recently certified sets nearest in
-    /// demand, once each; the previous set shifted one step in time, with its repairs; the
-    /// structural guesses with their repairs. None if nothing certified. `cold` holds the cold
-    /// start, computed on first use only (most steps certify the previous set) and shared with
-    /// the interior point.
-    fn warm_solve(
-        &self,
-        nlp: &Nlp,
-        d: &StepData,
-        cold: &OnceCell<ColdStart>,
-        kkt_solves: &mut u32,
-    ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
-        let mut search = Search::new(nlp, kkt_solves);
-        let cold = || cold.get_or_init(|| self.cold_start(nlp, d));
-        let dir = if d.p_demand_kw < 0.0 { -1 } else { 1 };
-        // Beyond what the HESS can serve within the horizon: the saturated guess is tried early.
-        let saturated = || {
-            cold()
-                .saturation
-                .map(|first| ActiveSet::saturated_from(nlp, dir, first))
-        };
-        if let Some(warm) = &self.warm {
-            let start = |set: &ActiveSet| vec![(set.clone(), warm.y.clone())];
-            let mut previous = start(&warm.set);
-            let found = search
-                .run(&mut previous, WARM_SOLVES)
-                .or_else(|| {
-                    let set = saturated()?;
-                    search.run(&mut vec![(set, cold().y.clone())], 1)
-                })
-                .or_else(|| {
-                    let mut near: Vec<&(ActiveSet, f64)> = self.recent.iter().collect();
-                    near.sort_by(|a, b| {
-                        (a.1 - d.p_demand_kw)
-                            .abs()
-                            .total_cmp(&(b.1 - d.p_demand_kw).abs())
-                    });
-                    near.iter()
-                        .filter(|(set, _)| *set != warm.set)
-                        .take(RECENT_TRIES)
-                        .find_map(|(set, _)| search.run(&mut start(set), 1))
-                })
-                .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), WARM_SOLVES));
-            if let Some((cert, set)) = found {
-                return Some((cert, set, SolvePath::WarmActiveSet));
-            }
-        }
-        if nlp.n > COLD_MAX_HORIZON {
-            return None;
-        }
-        let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
-        guesses.splice(0..0, saturated());
-        let mut budget = COLD_SOLVES;
-        let found = guesses.into_iter().find_map(|guess| {
-            let before = search.solves;
-            let found = search.run(&mut vec![(guess, cold().y.clone())], budget);
-            budget = budget.saturating_sub(search.solves - before);
-            found
-        });
-        found.map(|(cert, set)| (cert, set, SolvePath::ColdActiveSet))
-    }
-
-    /// The Newton start of the cold guess: the rule-based split's battery current and I_ex (the
-    /// SC powers follow from the pinned mismatches), no slack. And, for a demand the battery
-    /// cannot serve alone, the first step at which the SC, covering the rest at constant power,
-    /// would exceed its current limit (its limit in power falls with v_SC as it discharges), if
-    /// that happens within the horizon.
-    fn cold_start(&self, nlp: &Nlp, d: &StepData) -> ColdStart {
-        let (l, ts) = (&self.params.limits, self.params.ts);
-        let cos0 = (2.0 * std::f64::consts::PI * self.params.injection.f_hz() * d.t).cos();
-        let rule = fallback::rule_based(&self.params, d, cos0);
-        let mut y = vec![0.0; nlp.dim];
-        y[0] = rule.i_b_base;
-        if let Some(j) = nlp.iex {
-            y[j] = rule.i_ex_amplitude.max(1e-3);
-        }
-        // SC power (kW) the rest of the demand needs, against its limit at each step's voltage.
-        let p_sc = d.p_demand_kw - l.v_b * rule.i_b_applied / 1000.0;
-        let mut e = l.c_sc * d.v_sc * d.v_sc / 2000.0;
-        let saturation = (0..nlp.n).find(|_| {
-            let v = (2000.0 * e.max(0.0) / l.c_sc).sqrt();
-            e -= ts * p_sc;
-            p_sc > l.i_sc_max * v / 1000.0 + self.params.epsilon_kw
-                || p_sc < l.i_sc_min * v / 1000.0 - self.params.epsilon_kw
-        });
-        ColdStart { y, saturation }
     }
 
     /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.
@@ -608,12 +432,7 @@ impl Mpc {
             i_ex,
             p_sc_kw: p_sc,
         });
-        if let Some(set) = &set {
-            self.recent.retain(|(s, _)| s != set);
-            self.recent.insert(0, (set.clone(), d.p_demand_kw));
-            self.recent.truncate(RECENT_SETS);
-        }
-        self.warm = set.map(|set| Warm { set, y: y.clone() });
+        self.sets.remember(set, &y, d.p_demand_kw);
         let diagnostics = Diagnostics {
             status: solved.status,
             path: solved.path,
@@ -701,86 +520,6 @@ fn polish(
     (y0, None, Polish::Rejected { reason })
 }
 
-/// A depth-first search over active sets: KKT solves along the failed certificates. Each failure
-/// suggests, in order of preference, the dual-side update (a multiplier of the wrong sign:
-/// `active_set::next_set`), the single worst repair (add the most violated row, drop the most
-/// negative multiplier, pin / release a mismatch sign), and every violated row added at once;
-/// they are pushed on the stack the failed set came from, the preferred one on top (solved next,
-/// from the last Newton iterate), the others for when a branch ends without a suggestion. A set
-/// is solved once per search (`tried`), whichever stack it comes from. Only a certified point is
-/// returned.
-///
-/// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
-/// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at
-/// tolerance 1e-8 can stop 1e-2 A inside the bound, with slack and dual of the same size, so no
-/// complementarity threshold marks the row active; the certificate then names it and one repair
-/// certifies the optimum (seeds 18 and 20 of the optimality tests).
-struct Search<'a> {
-    nlp: &'a Nlp,
-    tried: Vec<ActiveSet>,
-    /// KKT solves in this search.
-    solves: usize,
-    /// The step's count of KKT solves (diagnostics), incremented by each solve.
-    total: &'a mut u32,
-    /// Why the first rejected set was rejected.
-    first_reason: Option<Reject>,
-}
-
-/// Sets still to solve, each with its Newton start; the top is solved next.
-type Stack = Vec<(ActiveSet, Vec<f64>)>;
-
-impl<'a> Search<'a> {
-    fn new(nlp: &'a Nlp, total: &'a mut u32) -> Self {
-        Self {
-            nlp,
-            tried: Vec::new(),
-            solves: 0,
-            total,
-            first_reason: None,
-        }
-    }
-
-    /// Solve from the top of `stack` until a set certifies or `budget` solves are spent; what is
-    /// left on the stack can be resumed by a later call.
-    fn run(
-        &mut self,
-        stack: &mut Stack,
-        budget: usize,
-    ) -> Option<(active_set::Certified, ActiveSet)> {
-        let mut spent = 0;
-        while spent < budget {
-            let (set, y) = stack.pop()?;
-            if self.tried.contains(&set) {
-                continue;
-            }
-            self.tried.push(set.clone());
-            self.solves += 1;
-            *self.total += 1;
-            spent += 1;
-            match active_set::solve(self.nlp, &set, &y) {
-                Ok(cert) => return Some((cert, set)),
-                Err(failure) => {
-                    self.first_reason.get_or_insert(failure.reason);
-                    let y = failure.y.unwrap_or(y);
-                    let single = failure.repair.map(|r| {
-                        let mut s = set.clone();
-                        s.apply(r);
-                        s
-                    });
-                    // pushed in reverse order of preference
-                    let (all, next) = (failure.all_violated.map(|s| *s), failure.next.map(|s| *s));
-                    for next in [all, single, next].into_iter().flatten() {
-                        if !self.tried.contains(&next) {
-                            stack.push((next, y.clone()));
-                        }
-                    }
-                }
-            }
-        }
-        None
-    }
-}
-
 /// Step-0 balance fields of the diagnostics for a command (slack_kw is the step-0 |mismatch|
 /// beyond ε, overwritten by the solver's slack when solved).
 fn step0_balance(prm: &MpcParams, d: &StepData, c: &Command) -> Diagnostics {
@@ -824,6 +563,7 @@ mod seed;
 mod tests {
     use super::*;
     use crate::control::ControllerInput;
+    use crate::control::active_set;
 
     /// Uniform draws from the plant's seeded generator (a dev-dependency), for test cases.
     struct Rng(hess_plant::physics::NoiseRng);
@@ -879,7 +619,7 @@ mod tests {
                 };
                 degenerate += usize::from(dependent_rows > 0);
                 let plan = plan.expect("plan");
-                let best = mpc.warm.clone().expect("certified set").set;
+                let best = mpc.sets.warm_set().expect("certified set").clone();
                 let d = StepData {
                     t: inp.t,
                     p_demand_kw: inp.p_demand_kw,

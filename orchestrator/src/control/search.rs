@@ -1,0 +1,315 @@
+//! The active-set path of the MPC (FORMULATION.md, "Solver use"): which active sets are tried
+//! in which order and with what budget, what it remembers between steps ([`SetMemory`]), where
+//! its cold guesses start ([`cold_start`]), and the search along failed certificates
+//! ([`Search`]) that the polish of our interior point's and Clarabel's answers shares.
+
+use std::cell::OnceCell;
+
+use super::active_set::{self, ActiveSet};
+use super::fallback;
+use super::mpc::{RecentMemory, WarmMemory};
+use super::nlp::Nlp;
+use super::params::MpcParams;
+use super::problem::StepData;
+use super::{Reject, SolvePath};
+
+/// KKT solves the active-set path spends on the previous step's set (with its repairs), and on
+/// it shifted one step, each; then on the structural guesses ([`ActiveSet::guesses`]) in all,
+/// before it hands over to our interior point (N ≤ 20) or Clarabel.
+const WARM_SOLVES: usize = 4;
+/// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
+/// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
+/// 44 µs (MPC− / MPC+ 0.5 Hz / 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
+/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point).
+const COLD_SOLVES: usize = 12;
+/// Distinct certified active sets kept (most recent first, with the demand they were certified
+/// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
+/// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
+/// between a few patterns, chiefly by demand (meeting it with the ε allowance at step 0; at a
+/// peak beyond what the HESS can serve, every step short with both currents at their limits),
+/// and each change between them cost the warm repairs and the cold guesses, 8–24 solves: most of
+/// the loop's p99.
+const RECENT_SETS: usize = 8;
+const RECENT_TRIES: usize = 2;
+/// The cold guesses are tried up to this horizon only. Above it they pay off too rarely: a solve
+/// costs O(N²) and far more with many active rows (the saturated guess at N = 100 has 101, a
+/// dense LU of ≈ 200 rows per Newton step); measured at N = 50 / 100 (`benches/mpc.rs`, cold)
+/// Clarabel was still needed on 53–81 % of instances, the median no better than Clarabel +
+/// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
+const COLD_MAX_HORIZON: usize = 20;
+/// Where the cold guesses and the interior point start ([`cold_start`]).
+pub struct ColdStart {
+    /// The Newton / interior-point start.
+    pub y: Vec<f64>,
+    /// The first step at which the SC would reach its current limit serving what the battery
+    /// cannot, if within the horizon.
+    pub saturation: Option<usize>,
+}
+
+/// The last certified solution: its active set is the first guess of the next step.
+#[derive(Debug, Clone)]
+struct Warm {
+    set: ActiveSet,
+    y: Vec<f64>,
+}
+
+/// What the active-set path keeps between steps: the last certified set (tried first) and the
+/// recently certified ones with their demands (kW). Part of [`MpcMemory`](super::MpcMemory).
+#[derive(Debug, Clone, Default)]
+pub struct SetMemory {
+    warm: Option<Warm>,
+    /// See [`RECENT_SETS`]: each set with the demand it was certified at (kW).
+    recent: Vec<(ActiveSet, f64)>,
+}
+
+impl SetMemory {
+    /// Keep this step's outcome: its certified set (None: the next step starts cold) and point.
+    pub fn remember(&mut self, set: Option<ActiveSet>, y: &[f64], p_demand_kw: f64) {
+        if let Some(set) = &set {
+            self.recent.retain(|(s, _)| s != set);
+            self.recent.insert(0, (set.clone(), p_demand_kw));
+            self.recent.truncate(RECENT_SETS);
+        }
+        self.warm = set.map(|set| Warm { set, y: y.to_vec() });
+    }
+
+    /// The last certified set, if the last step certified one.
+    #[cfg(test)]
+    pub fn warm_set(&self) -> Option<&ActiveSet> {
+        self.warm.as_ref().map(|w| &w.set)
+    }
+
+    /// In plain data (FMU states).
+    pub fn to_memory(&self) -> (Option<WarmMemory>, Vec<RecentMemory>) {
+        let warm = self.warm.as_ref().map(|w| WarmMemory {
+            sigma: w.set.sigma.clone(),
+            balance: w.set.balance,
+            ineqs: w.set.ineqs.clone(),
+            y: w.y.clone(),
+        });
+        let recent = self
+            .recent
+            .iter()
+            .map(|(s, p_demand_kw)| RecentMemory {
+                sigma: s.sigma.clone(),
+                balance: s.balance,
+                ineqs: s.ineqs.clone(),
+                p_demand_kw: *p_demand_kw,
+            })
+            .collect();
+        (warm, recent)
+    }
+
+    /// From plain data, if every set fits `nominal`'s problem (the horizon, the row count, signs
+    /// in −1..1, rows sorted, finite values).
+    pub fn from_memory(
+        warm: Option<&WarmMemory>,
+        recent: &[RecentMemory],
+        nominal: &Nlp,
+    ) -> Option<Self> {
+        let set_fits = |sigma: &[i8], ineqs: &[usize]| {
+            sigma.len() == nominal.n
+                && sigma.iter().all(|s| (-1..=1).contains(s))
+                && ineqs.windows(2).all(|p| p[0] < p[1])
+                && ineqs.iter().all(|&i| i < nominal.ineqs.len())
+        };
+        let warm_fits = warm.is_none_or(|w| {
+            set_fits(&w.sigma, &w.ineqs)
+                && w.y.len() == nominal.dim
+                && w.y.iter().all(|y| y.is_finite())
+        });
+        let recent_fit = recent.len() <= RECENT_SETS
+            && recent
+                .iter()
+                .all(|r| set_fits(&r.sigma, &r.ineqs) && r.p_demand_kw.is_finite());
+        if !(warm_fits && recent_fit) {
+            return None;
+        }
+        let set = |sigma: &[i8], balance: bool, ineqs: &[usize]| ActiveSet {
+            sigma: sigma.to_vec(),
+            balance,
+            ineqs: ineqs.to_vec(),
+        };
+        Some(Self {
+            warm: warm.map(|w| Warm {
+                set: set(&w.sigma, w.balance, &w.ineqs),
+                y: w.y.clone(),
+            }),
+            recent: recent
+                .iter()
+                .map(|r| (set(&r.sigma, r.balance, &r.ineqs), r.p_demand_kw))
+                .collect(),
+        })
+    }
+
+    /// The active-set path: KKT solves on guessed active sets, each certified or rejected
+    /// (FORMULATION.md, "Solver use"), in order: the previous step's set with its repairs; the
+    /// saturated guess, if the demand calls for one; the two recently certified sets nearest in
+    /// demand, once each; the previous set shifted one step in time, with its repairs; the
+    /// structural guesses with their repairs. None if nothing certified. `cold` holds the cold
+    /// start, computed on first use only (most steps certify the previous set) and shared with
+    /// the interior point.
+    pub fn solve(
+        &self,
+        params: &MpcParams,
+        nlp: &Nlp,
+        d: &StepData,
+        cold: &OnceCell<ColdStart>,
+        kkt_solves: &mut u32,
+    ) -> Option<(active_set::Certified, ActiveSet, SolvePath)> {
+        let mut search = Search::new(nlp, kkt_solves);
+        let cold = || cold.get_or_init(|| cold_start(params, nlp, d));
+        let dir = if d.p_demand_kw < 0.0 { -1 } else { 1 };
+        // Beyond what the HESS can serve within the horizon: the saturated guess is tried early.
+        let saturated = || {
+            cold()
+                .saturation
+                .map(|first| ActiveSet::saturated_from(nlp, dir, first))
+        };
+        if let Some(warm) = &self.warm {
+            let start = |set: &ActiveSet| vec![(set.clone(), warm.y.clone())];
+            let mut previous = start(&warm.set);
+            let found = search
+                .run(&mut previous, WARM_SOLVES)
+                .or_else(|| {
+                    let set = saturated()?;
+                    search.run(&mut vec![(set, cold().y.clone())], 1)
+                })
+                .or_else(|| {
+                    let mut near: Vec<&(ActiveSet, f64)> = self.recent.iter().collect();
+                    near.sort_by(|a, b| {
+                        (a.1 - d.p_demand_kw)
+                            .abs()
+                            .total_cmp(&(b.1 - d.p_demand_kw).abs())
+                    });
+                    near.iter()
+                        .filter(|(set, _)| *set != warm.set)
+                        .take(RECENT_TRIES)
+                        .find_map(|(set, _)| search.run(&mut start(set), 1))
+                })
+                .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), WARM_SOLVES));
+            if let Some((cert, set)) = found {
+                return Some((cert, set, SolvePath::WarmActiveSet));
+            }
+        }
+        if nlp.n > COLD_MAX_HORIZON {
+            return None;
+        }
+        let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
+        guesses.splice(0..0, saturated());
+        let mut budget = COLD_SOLVES;
+        let found = guesses.into_iter().find_map(|guess| {
+            let before = search.solves;
+            let found = search.run(&mut vec![(guess, cold().y.clone())], budget);
+            budget = budget.saturating_sub(search.solves - before);
+            found
+        });
+        found.map(|(cert, set)| (cert, set, SolvePath::ColdActiveSet))
+    }
+}
+
+/// The Newton start of the cold guess: the rule-based split's battery current and I_ex (the
+/// SC powers follow from the pinned mismatches), no slack. And, for a demand the battery
+/// cannot serve alone, the first step at which the SC, covering the rest at constant power,
+/// would exceed its current limit (its limit in power falls with v_SC as it discharges), if
+/// that happens within the horizon.
+pub fn cold_start(params: &MpcParams, nlp: &Nlp, d: &StepData) -> ColdStart {
+    let (l, ts) = (&params.limits, params.ts);
+    let cos0 = (2.0 * std::f64::consts::PI * params.injection.f_hz() * d.t).cos();
+    let rule = fallback::rule_based(params, d, cos0);
+    let mut y = vec![0.0; nlp.dim];
+    y[0] = rule.i_b_base;
+    if let Some(j) = nlp.iex {
+        y[j] = rule.i_ex_amplitude.max(1e-3);
+    }
+    // SC power (kW) the rest of the demand needs, against its limit at each step's voltage.
+    let p_sc = d.p_demand_kw - l.v_b * rule.i_b_applied / 1000.0;
+    let mut e = l.c_sc * d.v_sc * d.v_sc / 2000.0;
+    let saturation = (0..nlp.n).find(|_| {
+        let v = (2000.0 * e.max(0.0) / l.c_sc).sqrt();
+        e -= ts * p_sc;
+        p_sc > l.i_sc_max * v / 1000.0 + params.epsilon_kw
+            || p_sc < l.i_sc_min * v / 1000.0 - params.epsilon_kw
+    });
+    ColdStart { y, saturation }
+}
+
+/// A depth-first search over active sets: KKT solves along the failed certificates. Each failure
+/// suggests, in order of preference, the dual-side update (a multiplier of the wrong sign:
+/// `active_set::next_set`), the single worst repair (add the most violated row, drop the most
+/// negative multiplier, pin / release a mismatch sign), and every violated row added at once;
+/// they are pushed on the stack the failed set came from, the preferred one on top (solved next,
+/// from the last Newton iterate), the others for when a branch ends without a suggestion. A set
+/// is solved once per search (`tried`), whichever stack it comes from. Only a certified point is
+/// returned.
+///
+/// The polish needs the repairs too: at an optimum where a bound binds with a tiny multiplier
+/// (I_ex = I_ex,max on a state outside its band, the cost flat in I_ex), Clarabel's solution at
+/// tolerance 1e-8 can stop 1e-2 A inside the bound, with slack and dual of the same size, so no
+/// complementarity threshold marks the row active; the certificate then names it and one repair
+/// certifies the optimum (seeds 18 and 20 of the optimality tests).
+pub struct Search<'a> {
+    nlp: &'a Nlp,
+    tried: Vec<ActiveSet>,
+    /// KKT solves in this search.
+    solves: usize,
+    /// The step's count of KKT solves (diagnostics), incremented by each solve.
+    total: &'a mut u32,
+    /// Why the first rejected set was rejected.
+    pub first_reason: Option<Reject>,
+}
+
+/// Sets still to solve, each with its Newton start; the top is solved next.
+pub type Stack = Vec<(ActiveSet, Vec<f64>)>;
+
+impl<'a> Search<'a> {
+    pub fn new(nlp: &'a Nlp, total: &'a mut u32) -> Self {
+        Self {
+            nlp,
+            tried: Vec::new(),
+            solves: 0,
+            total,
+            first_reason: None,
+        }
+    }
+
+    /// Solve from the top of `stack` until a set certifies or `budget` solves are spent; what is
+    /// left on the stack can be resumed by a later call.
+    pub fn run(
+        &mut self,
+        stack: &mut Stack,
+        budget: usize,
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        let mut spent = 0;
+        while spent < budget {
+            let (set, y) = stack.pop()?;
+            if self.tried.contains(&set) {
+                continue;
+            }
+            self.tried.push(set.clone());
+            self.solves += 1;
+            *self.total += 1;
+            spent += 1;
+            match active_set::solve(self.nlp, &set, &y) {
+                Ok(cert) => return Some((cert, set)),
+                Err(failure) => {
+                    self.first_reason.get_or_insert(failure.reason);
+                    let y = failure.y.unwrap_or(y);
+                    let single = failure.repair.map(|r| {
+                        let mut s = set.clone();
+                        s.apply(r);
+                        s
+                    });
+                    // pushed in reverse order of preference
+                    let (all, next) = (failure.all_violated.map(|s| *s), failure.next.map(|s| *s));
+                    for next in [all, single, next].into_iter().flatten() {
+                        if !self.tried.contains(&next) {
+                            stack.push((next, y.clone()));
+                        }
+                    }
+                }
+            }
+        }
+        None
+    }
+}
