@@ -13,7 +13,7 @@
 //! every [`Nlp::ineqs`] row.
 
 use super::dense::{cholesky, cholesky_solve};
-use super::nlp::{Ineq, Nlp};
+use super::nlp::{Curvature, Ineq, Nlp};
 
 /// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
 /// (N = 10) it takes 12–25.
@@ -108,6 +108,8 @@ struct Eval {
     jac: Vec<f64>,
     grad: Vec<f64>,
     hess: nalgebra::DMatrix<f64>,
+    /// The Hessian operator's storage (`hess` is filled from it).
+    curv: Curvature,
 }
 
 /// `first`: also the gradients of the linear rows, which do not change with x (later calls
@@ -124,7 +126,7 @@ fn evaluate(
     let (n, dim) = (nlp.n, nlp.dim);
     let y = &x[..dim];
     ev.grad.fill(0.0);
-    nlp.cost_derivatives(y, &mut ev.grad[..dim], &mut ev.hess);
+    nlp.cost_derivatives_with(y, &mut ev.grad[..dim], &mut ev.hess, &mut ev.curv);
     for k in 0..n {
         let m = nlp.mismatch(y, k);
         for (side, sign) in [(0, 1.0), (1, -1.0)] {
@@ -200,6 +202,7 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
         jac: vec![0.0; pat.col.len()],
         grad: vec![0.0; nx],
         hess: nalgebra::DMatrix::zeros(dim, dim),
+        curv: Curvature::default(),
     };
     let mut row = vec![0.0; dim];
     let mut z = vec![1.0; m];

@@ -166,26 +166,49 @@ impl Curvature {
         }
     }
 
-    /// The dense matrix (overwritten; size dim × dim): the products with the unit vectors.
+    /// The dense matrix (overwritten; size dim × dim), entry by entry from the same pieces
+    /// (the interior point factorises it; [`Curvature::apply`] is checked against it).
     pub fn dense_into(&self, hess: &mut DMatrix<f64>) {
-        let dim = self.dim;
-        let mut e = vec![0.0; dim];
-        for c in 0..dim {
-            e[c] = 1.0;
-            self.apply(&e, &mut hess.as_mut_slice()[c * dim..(c + 1) * dim]);
-            e[c] = 0.0;
+        let (dim, n, p0) = (self.dim, self.n, self.p0);
+        let h = hess.as_mut_slice();
+        h.fill(0.0);
+        h[0] = self.h_bb;
+        if let Some(j) = self.iex {
+            h[j * dim] = self.h_be;
+            h[j] = self.h_be;
+            h[j * dim + j] = self.h_ee;
         }
+        for l in 0..n {
+            let col = &mut h[(p0 + l) * dim + p0..(p0 + l) * dim + p0 + n];
+            // suffix[max(j, l)]: two plain loops (the `max` kept it from vectorising)
+            let (before, after) = col.split_at_mut(l);
+            before.fill(self.suffix[l]);
+            after.copy_from_slice(&self.suffix[l..n]);
+            col[l] += self.diag[l];
+            for v in &mut col[..l] {
+                *v += self.cross[l];
+            }
+            for j in 0..l {
+                h[(p0 + j) * dim + p0 + l] += self.cross[l];
+            }
+        }
+        self.add_blocks_into(hess);
     }
 
     /// Add the constant blocks alone to a dense matrix.
     fn add_blocks_into(&self, hess: &mut DMatrix<f64>) {
-        let dim = hess.nrows();
         for &(first, k, h) in &self.blocks {
-            for l in first..first + k {
-                for v in &mut hess.as_mut_slice()[l * dim + first..l * dim + first + k] {
-                    *v += h;
-                }
-            }
+            add_block(hess, first, k, h);
+        }
+    }
+}
+
+/// `h` added to every entry (j, l) of `hess` with j, l in first..first + k.
+fn add_block(hess: &mut DMatrix<f64>, first: usize, k: usize, h: f64) {
+    let dim = hess.nrows();
+    for l in first..first + k {
+        for v in &mut hess.as_mut_slice()[l * dim + first..l * dim + first + k] {
+            *v += h;
         }
     }
 }
@@ -428,9 +451,22 @@ impl Nlp {
     }
 
     /// Gradient and Hessian of the cost at y (overwritten); y must be in the domain.
+    #[cfg(test)]
     pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
         let mut curv = Curvature::default();
-        self.derivatives(y, grad, Some(&mut curv));
+        self.cost_derivatives_with(y, grad, hess, &mut curv);
+    }
+
+    /// [`Nlp::cost_derivatives`] with the operator's storage kept by the caller (the interior
+    /// point, once per iteration).
+    pub fn cost_derivatives_with(
+        &self,
+        y: &[f64],
+        grad: &mut [f64],
+        hess: &mut DMatrix<f64>,
+        curv: &mut Curvature,
+    ) {
+        self.derivatives(y, grad, Some(curv));
         curv.dense_into(hess);
     }
 
@@ -595,12 +631,10 @@ impl Nlp {
         hess: &mut DMatrix<f64>,
     ) {
         self.ineq_gradient(i, y, row);
-        let mut block = Curvature {
-            p0: self.p0,
-            ..Curvature::default()
-        };
-        block.add_row(self, i, y, weight);
-        block.add_blocks_into(hess);
+        if let (Ineq::ScCurrent { k, i_lim, upper }, true) = (&self.ineqs[i], weight != 0.0) {
+            let h = weight * self.sc_current_curvature(*k, *i_lim, *upper, y);
+            add_block(hess, self.p0, *k, h);
+        }
     }
 
     /// ∇g_i(y) into `row` (overwritten, length dim).
