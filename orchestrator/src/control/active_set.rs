@@ -256,6 +256,10 @@ const TOL_STEP_REL: f64 = 1e-6;
 /// (relative to its norm) of the span of the rows before it. Exact dependence leaves rounding,
 /// ~1e-16.
 const TOL_DEPENDENT_REL: f64 = 1e-9;
+/// A dependent row whose value, where the rows it depends on hold, is above this (A or kW, to first
+/// order in the step) makes the set's equalities inconsistent: no point satisfies them, and the
+/// solve on the independent rows would end on that row's violation.
+const TOL_INCONSISTENT: f64 = 1e-6;
 
 /// One constraint row of the equality system (the pinned mismatches m_k = 0 are eliminated).
 #[derive(Debug, Clone, Copy)]
@@ -396,12 +400,15 @@ impl Newton {
         self.fill_rows(nlp, active, y);
         self.kkt.fill(0.0);
         for c in 0..d {
-            self.t_col.fill(0.0);
+            // column c of T, dense (zero again after the product)
             for &(r, v) in t.col(c) {
                 self.t_col[r] = v;
             }
             self.curv
                 .apply(&self.t_col, &mut self.ht[c * dim..(c + 1) * dim]);
+            for &(r, _) in t.col(c) {
+                self.t_col[r] = 0.0;
+            }
             let mut g_u = 0.0;
             for &(r, v) in t.col(c) {
                 for i in 0..m {
@@ -492,7 +499,13 @@ fn solve_on_rows(
     // Singular: retry once on an independent subset of the rows, if that is smaller.
     let singular = |y: &[f64]| {
         if m == all_rows {
-            let kept = independent_rows(nlp, set, &t, &rows, y);
+            let (kept, inconsistent) = independent_rows(nlp, set, &t, &rows, y);
+            if inconsistent {
+                return Err(Failure {
+                    y: Some(y.to_vec()),
+                    ..Failure::plain(Reject::PrimalInfeasible)
+                });
+            }
             if kept.len() < m {
                 return solve_on_rows(nlp, set, y0, Some(kept));
             }
@@ -603,10 +616,12 @@ fn independent_rows(
     t: &Reduction,
     rows: &[Row],
     y: &[f64],
-) -> Vec<Row> {
+) -> (Vec<Row>, bool) {
     let m = rows.len();
-    let mut basis: Vec<DVector<f64>> = Vec::with_capacity(m);
+    // each basis vector with the same combination of the rows' values at y
+    let mut basis: Vec<(DVector<f64>, f64)> = Vec::with_capacity(m);
     let mut kept = Vec::with_capacity(m);
+    let mut inconsistent = false;
     let mut work = Newton::new(nlp.dim, 0, m);
     work.fill_rows(nlp, (set, rows, &vec![0.0; m]), y);
     for (i, row) in rows.iter().enumerate() {
@@ -614,17 +629,23 @@ fn independent_rows(
         let mut r = DVector::from_fn(t.cols(), |c, _| {
             t.col(c).iter().map(|&(j, v)| work.jac[(i, j)] * v).sum()
         });
+        let mut value = work.cval[i];
         let norm = r.norm();
-        for q in &basis {
-            r -= q * q.dot(&r);
+        for (q, q_value) in &basis {
+            let coef = q.dot(&r);
+            r -= q * coef;
+            value -= coef * q_value;
         }
         let rest = r.norm();
         if rest > TOL_DEPENDENT_REL * norm {
-            basis.push(r / rest);
+            basis.push((r / rest, value / rest));
             kept.push(*row);
+        } else {
+            // where the kept rows hold, this one is `value` to first order
+            inconsistent |= value > TOL_INCONSISTENT;
         }
     }
-    kept
+    (kept, inconsistent)
 }
 
 /// `Σ_{σ≠0} σ_k m_k − s − ε` and its gradient (into `row`, pre-zeroed).

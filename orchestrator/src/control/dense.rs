@@ -91,8 +91,11 @@ pub fn lu_factor(a: &mut [f64], n: usize, swaps: &mut [usize]) -> (f64, f64) {
             let l = &left[i * n + i + 1..i * n + n];
             for c in right.chunks_exact_mut(n) {
                 let u = -c[i];
-                for (x, lr) in c[i + 1..].iter_mut().zip(l) {
-                    *x += u * lr;
+                // the KKT matrices are sparse (a zero block, rows with a few entries)
+                if u != 0.0 {
+                    for (x, lr) in c[i + 1..].iter_mut().zip(l) {
+                        *x += u * lr;
+                    }
                 }
             }
         }

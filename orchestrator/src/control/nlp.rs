@@ -135,7 +135,8 @@ impl Curvature {
     /// `out = H v`.
     pub fn apply(&self, v: &[f64], out: &mut [f64]) {
         let (n, p0) = (self.n, self.p0);
-        out[..self.dim].fill(0.0);
+        // y = (i_b, [I_ex], p_0 … p_{N−1}, s): every entry assigned below, s has no curvature
+        out[p0 + n] = 0.0;
         out[0] = self.h_bb * v[0];
         if let Some(j) = self.iex {
             out[0] += self.h_be * v[j];
