@@ -252,6 +252,13 @@ const TOL_DUAL_REL: f64 = 1e-9;
 /// inside the certificate's tolerances, which are checked at the point returned. At 1e-10 the
 /// extra step to confirm it was a fifth of the loop's KKT work.
 const TOL_STEP_REL: f64 = 1e-6;
+/// Newton steps after the first reuse its matrix (chord steps, [`Newton::chord_step`]) when the
+/// system has at least this order: below it the assembly and the LU cost little. A chord step
+/// that does not shrink the step by `CHORD_MAX_RATE` is followed by a Newton step. A chord
+/// iteration stops when the distance left (estimated from the rate) is below `TOL_CHORD_REL`.
+const CHORD_MIN_ORDER: usize = 16;
+const CHORD_MAX_RATE: f64 = 0.5;
+const TOL_CHORD_REL: f64 = 1e-10;
 /// An active row is dependent when its gradient (in the free variables) lies within this
 /// (relative to its norm) of the span of the rows before it. Exact dependence leaves rounding,
 /// ~1e-16.
@@ -352,8 +359,10 @@ struct Newton {
     grad: Vec<f64>,
     /// ∇²L as an operator.
     curv: Curvature,
-    /// A column of T, dense (length dim).
+    /// A column of T, dense (length dim; zero between uses).
     t_col: Vec<f64>,
+    /// `∇J + Jᵀλ` at the iterate (length dim), for a chord step.
+    residual: Vec<f64>,
     jac: DMatrix<f64>,
     cval: Vec<f64>,
     row: Vec<f64>,
@@ -372,6 +381,7 @@ impl Newton {
             grad: vec![0.0; dim],
             curv: Curvature::default(),
             t_col: vec![0.0; dim],
+            residual: vec![0.0; dim],
             jac: DMatrix::zeros(m, dim),
             cval: vec![0.0; m],
             row: vec![0.0; dim],
@@ -434,6 +444,39 @@ impl Newton {
             self.rhs[d + i] = -self.cval[i];
         }
         factor_and_solve(&mut self.kkt, n, &mut self.swaps, &mut self.rhs).then_some(())
+    }
+
+    /// A chord step: the Newton matrix of an earlier iterate (its LU kept in `kkt`) against this
+    /// iterate's exact residual, `M₀ (Δu, Δλ) = −(Tᵀ(∇J + Jᵀλ), c)`, into `rhs`. The same fixed
+    /// point as Newton's (the residual is exact); a linear rate instead of a quadratic one, small
+    /// here (the cost is nearly quadratic); O(n²) per step instead of the assembly and an O(n³)
+    /// LU.
+    fn chord_step(
+        &mut self,
+        nlp: &Nlp,
+        (set, rows, lambda): (&ActiveSet, &[Row], &[f64]),
+        t: &Reduction,
+        y: &[f64],
+        zeros: &[f64],
+    ) {
+        let (dim, d, m) = (nlp.dim, t.cols(), rows.len());
+        nlp.cost_gradient(y, &mut self.grad);
+        self.fill_rows(nlp, (set, rows, zeros), y);
+        for j in 0..dim {
+            self.residual[j] =
+                self.grad[j] + (0..m).map(|i| self.jac[(i, j)] * lambda[i]).sum::<f64>();
+        }
+        for c in 0..d {
+            self.rhs[c] = -t
+                .col(c)
+                .iter()
+                .map(|&(r, v)| v * self.residual[r])
+                .sum::<f64>();
+        }
+        for i in 0..m {
+            self.rhs[d + i] = -self.cval[i];
+        }
+        dense::lu_solve(&self.kkt, d + m, &self.swaps, &mut self.rhs);
     }
 
     /// Values and gradients of the active rows at y (into `jac`, `cval`); adds `λ_r ∇²g_r` of
@@ -528,11 +571,18 @@ fn solve_on_rows(
     let mut trial = vec![0.0; dim];
     let mut iterations = 0;
     let mut converged = false;
+    let zeros = vec![0.0; m];
+    // whether `work.kkt` holds a factorised Newton matrix a chord step may reuse
+    let (mut factored, mut last_step) = (false, f64::INFINITY);
     while iterations < MAX_NEWTON {
         iterations += 1;
-        if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
+        let chord = factored && d + m >= CHORD_MIN_ORDER;
+        if chord {
+            work.chord_step(nlp, (set, &rows, &lambda), &t, &y, &zeros);
+        } else if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
             return singular(&y);
         }
+        factored = true;
         t.expand(&work.rhs[..d], &mut dy);
         let step = dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         // A full step from a poor start (a cold guess) can leave the domain (an SC energy ≤ 0,
@@ -553,12 +603,27 @@ fn solve_on_rows(
             }
         }
         std::mem::swap(&mut y, &mut trial);
-        lambda.copy_from_slice(&work.rhs[d..]);
         let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        if step <= TOL_STEP_REL * scale {
-            converged = true;
-            break;
+        if chord {
+            for (l, dl) in lambda.iter_mut().zip(&work.rhs[d..]) {
+                *l += dl;
+            }
+            // linear convergence: the distance left is about rate / (1 − rate) of this step
+            let rate = step / last_step;
+            if rate < 1.0 && rate / (1.0 - rate) * step <= TOL_CHORD_REL * scale {
+                converged = true;
+                break;
+            }
+            // too slow: a Newton step (a new matrix) next
+            factored = rate <= CHORD_MAX_RATE;
+        } else {
+            lambda.copy_from_slice(&work.rhs[d..]);
+            if step <= TOL_STEP_REL * scale {
+                converged = true;
+                break;
+            }
         }
+        last_step = step;
     }
     if !converged {
         return Err(Failure::plain(Reject::NoConvergence));
