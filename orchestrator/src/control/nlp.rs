@@ -482,7 +482,7 @@ impl Nlp {
         self.derivatives(y, grad, None);
     }
 
-    fn derivatives(&self, y: &[f64], grad: &mut [f64], curv: Option<&mut Curvature>) {
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], mut curv: Option<&mut Curvature>) {
         let (n, p0, ts) = (self.n, self.p0, self.ts);
         grad.fill(0.0);
         // Battery loss R̂_s Σ (i_b + I_ex c_k)².
@@ -499,67 +499,55 @@ impl Nlp {
         }
         // Step-0 SC loss.
         grad[p0] += 2.0 * self.beta0 * y[p0];
-        // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N.
-        // d_e[k−1] = ∂J/∂E_k, dd_e[k−1] = ∂²J/∂E_k² (through h and g).
-        let mut d_e = vec![0.0; n];
-        let mut dd_e = vec![0.0; n];
-        let mut e = self.e0;
-        for k in 1..=n {
-            e -= ts * y[p0 + k - 1];
-            let v = (self.kappa * e).sqrt();
-            d_e[k - 1] = self.lambda1 * self.kappa * (1.0 - self.v_ref / v);
-            dd_e[k - 1] = self.lambda1 * self.kappa * self.kappa * self.v_ref / (2.0 * v.powi(3));
-            if k < n {
-                let pk = y[p0 + k];
-                let a = self.alpha;
-                grad[p0 + k] += 2.0 * a * pk / e;
-                d_e[k - 1] += -a * pk * pk / (e * e);
-                dd_e[k - 1] += 2.0 * a * pk * pk / e.powi(3);
-            }
+        if let Some(curv) = curv.as_deref_mut() {
+            self.curvature_outside_energies(y, curv);
         }
-        // Chain rule through E_k = E_0 − T_s Σ_{j<k} p_j: ∂/∂p_j = −T_s Σ_{k>j} ∂/∂E_k.
-        let mut suffix_d = 0.0;
-        let mut suffix_dd = vec![0.0; n + 1];
+        // Terms in E_k (k = 1..N): voltage penalty h(E_k), SC loss g(p_k, E_k) for k < N, with
+        // the chain rule through E_k = E_0 − T_s Σ_{j<k} p_j: ∂/∂p_j = −T_s Σ_{k>j} ∂/∂E_k. One
+        // pass from E_N backwards (E_{k−1} = E_k + T_s p_{k−1}) carries the suffix sums of ∂J/∂E_k
+        // and ∂²J/∂E_k² (through h and g): no storage.
+        let mut e = self.e0 - ts * y[p0..p0 + n].iter().sum::<f64>();
+        let (mut suffix_d, mut suffix_dd) = (0.0, 0.0);
         for k in (1..=n).rev() {
-            suffix_dd[k - 1] = suffix_dd[k] + dd_e[k - 1];
-        }
-        for j in (0..n).rev() {
-            suffix_d += d_e[j]; // E_{j+1} depends on p_j
-            grad[p0 + j] += -ts * suffix_d;
+            let v = (self.kappa * e).sqrt();
+            let mut d_e = self.lambda1 * self.kappa * (1.0 - self.v_ref / v);
+            let mut dd_e = self.lambda1 * self.kappa * self.kappa * self.v_ref / (2.0 * v.powi(3));
+            if k < n {
+                let (a, pk) = (self.alpha, y[p0 + k]);
+                grad[p0 + k] += 2.0 * a * pk / e;
+                d_e += -a * pk * pk / (e * e);
+                dd_e += 2.0 * a * pk * pk / e.powi(3);
+                // ∂²g/∂p_k², and ∂²g/∂p_k∂E_k · ∂E_k/∂p_j for every j < k
+                if let Some(curv) = curv.as_deref_mut() {
+                    curv.diag[k] = 2.0 * a / e;
+                    curv.cross[k] = -2.0 * a * pk / (e * e) * (-ts);
+                }
+            }
+            suffix_d += d_e; // E_k depends on p_{k−1}
+            grad[p0 + k - 1] += -ts * suffix_d;
+            suffix_dd += dd_e;
+            if let Some(curv) = curv.as_deref_mut() {
+                curv.suffix[k - 1] = ts * ts * suffix_dd;
+            }
+            e += ts * y[p0 + k - 1];
         }
         grad[self.s] += self.rho;
-        if let Some(curv) = curv {
-            self.curvature(y, &suffix_dd, curv);
-        }
     }
 
-    /// The cost's Hessian (overwritten), given `suffix_dd[j] = Σ_{k > j} ∂²J/∂E_k²` (E_k indexed
-    /// from 1). Column-major; the SC powers' block is assigned column by column and only the
-    /// rest is zeroed (a full fill was an eighth of a KKT solve at N = 100).
-    /// The pieces of ∇²J ([`Curvature`]): `suffix_dd[l]` = Σ_{k>l} ∂²J/∂E_k² (k = 1..N).
-    fn curvature(&self, y: &[f64], suffix_dd: &[f64], curv: &mut Curvature) {
-        let (n, p0, ts) = (self.n, self.p0, self.ts);
+    /// The pieces of ∇²J ([`Curvature`]) that do not involve the energies, and its storage sized
+    /// (the energy terms are filled by [`Nlp::derivatives`]'s pass).
+    fn curvature_outside_energies(&self, y: &[f64], curv: &mut Curvature) {
+        let n = self.n;
         curv.n = n;
-        curv.p0 = p0;
+        curv.p0 = self.p0;
         curv.dim = self.dim;
         curv.iex = self.iex;
         curv.blocks.clear();
-        curv.suffix.clear();
-        curv.suffix
-            .extend(suffix_dd[..n].iter().map(|dd| ts * ts * dd));
-        curv.diag.clear();
-        curv.diag.resize(n, 0.0);
-        curv.cross.clear();
-        curv.cross.resize(n, 0.0);
-        // SC loss g(p_k, E_k) = α p_k² / E_k, k = 1..N−1: ∂²g/∂p_k², and ∂²g/∂p_k∂E_k · ∂E_k/∂p_j
-        // for every j < k.
-        let mut e = self.e0;
-        for k in 1..n {
-            e -= ts * y[p0 + k - 1];
-            let (a, pk) = (self.alpha, y[p0 + k]);
-            curv.diag[k] = 2.0 * a / e;
-            curv.cross[k] = -2.0 * a * pk / (e * e) * (-ts);
+        for v in [&mut curv.suffix, &mut curv.diag, &mut curv.cross] {
+            v.clear();
+            v.resize(n, 0.0);
         }
+        // step-0 SC loss (v_0 is data)
         curv.diag[0] = 2.0 * self.beta0;
         // Battery loss and λ2 / I_ex².
         curv.h_bb = 2.0 * self.r_s * n as f64;
