@@ -277,6 +277,12 @@ enum Row {
     Ineq(usize),
 }
 
+/// [`solve_in`] with fresh buffers.
+#[cfg(test)]
+pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
+    solve_in(nlp, set, y0, &mut Workspace::default())
+}
+
 /// Solve the KKT conditions on `set` from `y0` and certify the result.
 ///
 /// The pinned mismatches (σ_k = 0) are eliminated rather than carried as rows: m_k = 0 fixes
@@ -284,8 +290,41 @@ enum Row {
 /// `y = T u` with u the remaining variables, and Newton works on `[TᵀHT (JT)ᵀ; JT 0]`. Most steps
 /// are pinned in practice, so this keeps the system at a handful of rows whatever N is. Their
 /// multipliers η_k follow from stationarity in p_k (∂m_k/∂p_k = −1): `η_k = (∇J + Jᵀλ)_{p_k}`.
-pub fn solve(nlp: &Nlp, set: &ActiveSet, y0: &[f64]) -> Result<Certified, Failure> {
-    solve_on_rows(nlp, set, y0, None)
+///
+/// `ws`: the buffers of an earlier solve, reused (the sets of one search).
+pub fn solve_in(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    y0: &[f64],
+    ws: &mut Workspace,
+) -> Result<Certified, Failure> {
+    solve_on_rows(nlp, set, y0, None, ws)
+}
+
+/// The buffers of KKT solves, kept across the solves of a search (a step solves up to ≈ 20
+/// sets; allocating them per solve was a sixth of a short one).
+pub struct Workspace {
+    newton: Newton,
+    dy: Vec<f64>,
+    trial: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        Self {
+            newton: Newton::new(0, 0, 0),
+            dy: Vec::new(),
+            trial: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+}
+
+/// `v` as `n` zeros, its storage reused.
+fn zeroed(v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n, 0.0);
 }
 
 /// `y = T u`: the identity on the free variables u (every variable but the pinned steps' p_k),
@@ -376,6 +415,27 @@ struct Newton {
 }
 
 impl Newton {
+    /// Sized for dim variables, d free ones and m rows, every buffer zero; the storage kept.
+    fn reset(&mut self, dim: usize, d: usize, m: usize) {
+        for (v, n) in [
+            (&mut self.grad, dim),
+            (&mut self.t_col, dim),
+            (&mut self.residual, dim),
+            (&mut self.cval, m),
+            (&mut self.row, dim),
+            (&mut self.ht, dim * d),
+            (&mut self.kkt, (d + m) * (d + m)),
+            (&mut self.rhs, d + m),
+        ] {
+            zeroed(v, n);
+        }
+        self.swaps.clear();
+        self.swaps.resize(d + m, 0);
+        if self.jac.shape() != (m, dim) {
+            self.jac = DMatrix::zeros(m, dim);
+        }
+    }
+
     fn new(dim: usize, d: usize, m: usize) -> Self {
         Self {
             grad: vec![0.0; dim],
@@ -525,6 +585,7 @@ fn solve_on_rows(
     set: &ActiveSet,
     y0: &[f64],
     independent: Option<Vec<Row>>,
+    ws: &mut Workspace,
 ) -> Result<Certified, Failure> {
     let dim = nlp.dim;
     let t = Reduction::new(nlp, set);
@@ -540,7 +601,7 @@ fn solve_on_rows(
     });
     let m = rows.len();
     // Singular: retry once on an independent subset of the rows, if that is smaller.
-    let singular = |y: &[f64]| {
+    let singular = |y: &[f64], ws: &mut Workspace| {
         if m == all_rows {
             let (kept, inconsistent) = independent_rows(nlp, set, &t, &rows, y);
             if inconsistent {
@@ -550,7 +611,7 @@ fn solve_on_rows(
                 });
             }
             if kept.len() < m {
-                return solve_on_rows(nlp, set, y0, Some(kept));
+                return solve_on_rows(nlp, set, y0, Some(kept), ws);
             }
         }
         Err(Failure::plain(Reject::Singular))
@@ -562,39 +623,40 @@ fn solve_on_rows(
         return Err(Failure::plain(Reject::LeftDomain));
     }
     if m > d {
-        return singular(&y);
+        return singular(&y, ws);
     }
     // the multipliers of the previous iterate (∇²L needs λ_i ∇²g_i)
     let mut lambda = vec![0.0; m];
-    let mut work = Newton::new(dim, d, m);
-    let mut dy = vec![0.0; dim];
-    let mut trial = vec![0.0; dim];
+    ws.newton.reset(dim, d, m);
+    zeroed(&mut ws.dy, dim);
+    zeroed(&mut ws.trial, dim);
     let mut iterations = 0;
     let mut converged = false;
     let zeros = vec![0.0; m];
-    // whether `work.kkt` holds a factorised Newton matrix a chord step may reuse
+    // whether `ws.newton.kkt` holds a factorised Newton matrix a chord step may reuse
     let (mut factored, mut last_step) = (false, f64::INFINITY);
     while iterations < MAX_NEWTON {
         iterations += 1;
         let chord = factored && d + m >= CHORD_MIN_ORDER;
         if chord {
-            work.chord_step(nlp, (set, &rows, &lambda), &t, &y, &zeros);
-        } else if work.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
-            return singular(&y);
+            ws.newton
+                .chord_step(nlp, (set, &rows, &lambda), &t, &y, &zeros);
+        } else if ws.newton.step(nlp, (set, &rows, &lambda), &t, &y).is_none() {
+            return singular(&y, ws);
         }
         factored = true;
-        t.expand(&work.rhs[..d], &mut dy);
-        let step = dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        t.expand(&ws.newton.rhs[..d], &mut ws.dy);
+        let step = ws.dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         // A full step from a poor start (a cold guess) can leave the domain (an SC energy ≤ 0,
         // I_ex ≤ 0) or land next to its boundary: shorten it to at most half the way there
         // (then halve it while still outside). Near the solution the full step is taken.
-        let mut alpha = nlp.step_to_boundary(&y, &dy, BOUNDARY_FRACTION);
+        let mut alpha = nlp.step_to_boundary(&y, &ws.dy, BOUNDARY_FRACTION);
         loop {
-            for j in 0..dim {
-                trial[j] = y[j] + alpha * dy[j];
+            for ((x, y), dy) in ws.trial.iter_mut().zip(&y).zip(&ws.dy) {
+                *x = y + alpha * dy;
             }
-            t.pin(nlp, &mut trial);
-            if nlp.in_domain(&trial) {
+            t.pin(nlp, &mut ws.trial);
+            if nlp.in_domain(&ws.trial) {
                 break;
             }
             alpha *= 0.5;
@@ -602,10 +664,10 @@ fn solve_on_rows(
                 return Err(Failure::plain(Reject::LeftDomain));
             }
         }
-        std::mem::swap(&mut y, &mut trial);
+        std::mem::swap(&mut y, &mut ws.trial);
         let scale = y.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         if chord {
-            for (l, dl) in lambda.iter_mut().zip(&work.rhs[d..]) {
+            for (l, dl) in lambda.iter_mut().zip(&ws.newton.rhs[d..]) {
                 *l += dl;
             }
             // linear convergence: the distance left is about rate / (1 − rate) of this step
@@ -617,7 +679,7 @@ fn solve_on_rows(
             // too slow: a Newton step (a new matrix) next
             factored = rate <= CHORD_MAX_RATE;
         } else {
-            lambda.copy_from_slice(&work.rhs[d..]);
+            lambda.copy_from_slice(&ws.newton.rhs[d..]);
             if step <= TOL_STEP_REL * scale {
                 converged = true;
                 break;
@@ -629,30 +691,35 @@ fn solve_on_rows(
         return Err(Failure::plain(Reject::NoConvergence));
     }
     // The certificate needs gradients only (λ = 0 adds no curvature).
-    nlp.cost_gradient(&y, &mut work.grad);
-    work.fill_rows(nlp, (set, &rows, &vec![0.0; m]), &y);
-    let residual = DVector::from_column_slice(&work.grad)
-        + work.jac.transpose() * DVector::from_column_slice(&lambda);
+    nlp.cost_gradient(&y, &mut ws.newton.grad);
+    ws.newton.fill_rows(nlp, (set, &rows, &vec![0.0; m]), &y);
+    let residual = DVector::from_column_slice(&ws.newton.grad)
+        + ws.newton.jac.transpose() * DVector::from_column_slice(&lambda);
     let pinned = &t.pinned;
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
-    let grad_scale = nlp.gradient_scale(&work.grad);
+    let grad_scale = nlp.gradient_scale(&ws.newton.grad);
     // g_i(y) of every inequality, once (the SC band rows are O(N) each).
-    let mut values = vec![0.0; nlp.ineqs.len()];
-    nlp.ineq_values(&y, &mut values);
+    zeroed(&mut ws.values, nlp.ineqs.len());
+    nlp.ineq_values(&y, &mut ws.values);
     if let Err((reason, repair)) = certify(
         nlp,
         set,
         &rows,
         &lambda,
         (pinned, &etas),
-        (&y, &values),
+        (&y, &ws.values),
         grad_scale,
     ) {
         // the dual-side update needs a primal feasible point: certify checks primal first
         let next = (reason == Reject::DualInfeasible)
             .then(|| next_set(set, &rows, &lambda, (pinned, &etas), grad_scale));
         let mut all = set.clone();
-        for (i, _) in values.iter().enumerate().filter(|(_, g)| **g > TOL_PRIMAL) {
+        for (i, _) in ws
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| **g > TOL_PRIMAL)
+        {
             all.apply(Repair::Add(i));
         }
         return Err(Failure {

@@ -257,6 +257,8 @@ pub struct Search<'a> {
     total: &'a mut u32,
     /// Why the first rejected set was rejected.
     pub first_reason: Option<Reject>,
+    /// The KKT solves' buffers, shared by the search's solves.
+    ws: active_set::Workspace,
 }
 
 /// Sets still to solve, each with its Newton start; the top is solved next.
@@ -270,6 +272,7 @@ impl<'a> Search<'a> {
             solves: 0,
             total,
             first_reason: None,
+            ws: active_set::Workspace::default(),
         }
     }
 
@@ -290,7 +293,7 @@ impl<'a> Search<'a> {
             self.solves += 1;
             *self.total += 1;
             spent += 1;
-            match active_set::solve(self.nlp, &set, &y) {
+            match active_set::solve_in(self.nlp, &set, &y, &mut self.ws) {
                 Ok(cert) => return Some((cert, set)),
                 Err(failure) => {
                     self.first_reason.get_or_insert(failure.reason);
