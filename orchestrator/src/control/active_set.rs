@@ -437,19 +437,21 @@ impl Newton {
     }
 
     fn new(dim: usize, d: usize, m: usize) -> Self {
-        Self {
-            grad: vec![0.0; dim],
+        let mut newton = Self {
+            grad: Vec::new(),
             curv: Curvature::default(),
-            t_col: vec![0.0; dim],
-            residual: vec![0.0; dim],
-            jac: DMatrix::zeros(m, dim),
-            cval: vec![0.0; m],
-            row: vec![0.0; dim],
-            ht: vec![0.0; dim * d],
-            kkt: vec![0.0; (d + m) * (d + m)],
-            swaps: vec![0; d + m],
-            rhs: vec![0.0; d + m],
-        }
+            t_col: Vec::new(),
+            residual: Vec::new(),
+            jac: DMatrix::zeros(0, 0),
+            cval: Vec::new(),
+            row: Vec::new(),
+            ht: Vec::new(),
+            kkt: Vec::new(),
+            swaps: Vec::new(),
+            rhs: Vec::new(),
+        };
+        newton.reset(dim, d, m);
+        newton
     }
 
     /// The Newton step (u, λ) at y into `rhs`: `[TᵀHT (JT)ᵀ; JT 0] (u, λ) = −(Tᵀ∇J, c)`, with
@@ -603,7 +605,7 @@ fn solve_on_rows(
     // Singular: retry once on an independent subset of the rows, if that is smaller.
     let singular = |y: &[f64], ws: &mut Workspace| {
         if m == all_rows {
-            let (kept, inconsistent) = independent_rows(nlp, set, &t, &rows, y);
+            let (kept, inconsistent) = independent_rows(nlp, set, &t, &rows, y, &mut ws.newton);
             if inconsistent {
                 return Err(Failure {
                     y: Some(y.to_vec()),
@@ -692,7 +694,7 @@ fn solve_on_rows(
     }
     // The certificate needs gradients only (λ = 0 adds no curvature).
     nlp.cost_gradient(&y, &mut ws.newton.grad);
-    ws.newton.fill_rows(nlp, (set, &rows, &vec![0.0; m]), &y);
+    ws.newton.fill_rows(nlp, (set, &rows, &zeros), &y);
     let residual = DVector::from_column_slice(&ws.newton.grad)
         + ws.newton.jac.transpose() * DVector::from_column_slice(&lambda);
     let pinned = &t.pinned;
@@ -748,13 +750,14 @@ fn independent_rows(
     t: &Reduction,
     rows: &[Row],
     y: &[f64],
+    work: &mut Newton,
 ) -> (Vec<Row>, bool) {
     let m = rows.len();
     // each basis vector with the same combination of the rows' values at y
     let mut basis: Vec<(DVector<f64>, f64)> = Vec::with_capacity(m);
     let mut kept = Vec::with_capacity(m);
     let mut inconsistent = false;
-    let mut work = Newton::new(nlp.dim, 0, m);
+    work.reset(nlp.dim, 0, m);
     work.fill_rows(nlp, (set, rows, &vec![0.0; m]), y);
     for (i, row) in rows.iter().enumerate() {
         // row i of J T

@@ -271,7 +271,7 @@ impl Mpc {
             }
             None => Nlp::new(&self.params, &d),
         };
-        let solved = self.solve_nlp(&nlp, &d, cos0, start);
+        let solved = self.solve_nlp(&nlp, d, cos0, start);
         self.nlp = Some(nlp);
         Ok(solved)
     }
@@ -280,11 +280,10 @@ impl Mpc {
     fn solve_nlp(
         &mut self,
         nlp: &Nlp,
-        d: &StepData,
+        d: StepData,
         cos0: f64,
         start: Instant,
     ) -> (Decision, Option<Plan>) {
-        let d = *d;
         let mut kkt_solves = 0;
         let cold = OnceCell::new();
 

@@ -126,10 +126,7 @@ pub struct Curvature {
 impl Curvature {
     /// Add `weight · ∇²g_i` of a nonlinear row (an SC current bound; linear rows add nothing).
     pub fn add_row(&mut self, nlp: &Nlp, i: usize, y: &[f64], weight: f64) {
-        if let (Ineq::ScCurrent { k, i_lim, upper }, true) = (&nlp.ineqs[i], weight != 0.0) {
-            let h = weight * nlp.sc_current_curvature(*k, *i_lim, *upper, y);
-            self.blocks.push((nlp.p0, *k, h));
-        }
+        self.blocks.extend(nlp.ineq_curvature(i, y, weight));
     }
 
     /// `out = H v`.
@@ -620,9 +617,20 @@ impl Nlp {
         hess: &mut DMatrix<f64>,
     ) {
         self.ineq_gradient(i, y, row);
-        if let (Ineq::ScCurrent { k, i_lim, upper }, true) = (&self.ineqs[i], weight != 0.0) {
-            let h = weight * self.sc_current_curvature(*k, *i_lim, *upper, y);
-            add_block(hess, self.p0, *k, h);
+        if let Some((first, k, h)) = self.ineq_curvature(i, y, weight) {
+            add_block(hess, first, k, h);
+        }
+    }
+
+    /// `weight · ∇²g_i(y)` as a constant block (first index, size, value; see [`Curvature`]):
+    /// an SC current row's; None for a linear row or a zero weight.
+    fn ineq_curvature(&self, i: usize, y: &[f64], weight: f64) -> Option<(usize, usize, f64)> {
+        match (&self.ineqs[i], weight != 0.0) {
+            (Ineq::ScCurrent { k, i_lim, upper }, true) => {
+                let h = weight * self.sc_current_curvature(*k, *i_lim, *upper, y);
+                Some((self.p0, *k, h))
+            }
+            _ => None,
         }
     }
 
