@@ -16,35 +16,9 @@ use criterion::Criterion;
 use orchestrator::control::{Controller, ControllerInput, Decision, Mpc, MpcParams, SolvePath};
 use orchestrator::scenario::{DemandProfile, DriveCycle, Vehicle};
 
-/// Fixed-seed random states and demands; every fourth one with a state outside its band.
-fn inputs(count: usize) -> Vec<ControllerInput> {
-    let mut s = 0x5EED_u64;
-    let mut u = |lo: f64, hi: f64| {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((s >> 11) as f64 / (1u64 << 53) as f64)
-    };
-    (0..count)
-        .map(|i| {
-            let mut c = ControllerInput {
-                t: u(0.0, 2000.0),
-                p_demand_kw: u(-120.0, 150.0),
-                soc_b: u(0.25, 0.85),
-                v_sc: u(330.0, 612.0),
-                r_s_hat: u(0.03, 0.09),
-            };
-            match i % 16 {
-                3 => c.soc_b = u(0.1, 0.2),
-                7 => c.soc_b = u(0.9, 0.97),
-                11 => c.v_sc = u(200.0, 312.0),
-                15 => c.v_sc = u(619.0, 625.0),
-                _ => {}
-            }
-            c
-        })
-        .collect()
-}
+#[path = "common/cold_inputs.rs"]
+mod cold_inputs;
+use cold_inputs::cold_inputs;
 
 /// Presets × horizons; `HESS_BENCH_N="10 100"` restricts the horizons (quick looks).
 fn configs() -> Vec<(String, MpcParams)> {
@@ -217,7 +191,7 @@ fn percentile_report() {
         "Cold solves (random instances, a quarter outside the bands; memory reset before each): \
          new path vs old path (Clarabel + polish), µs; ×: old / new",
     );
-    let cases = inputs(400);
+    let cases = cold_inputs(400);
     for (name, p) in configs() {
         let count = if p.horizon >= 50 { 100 } else { 400 };
         let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
@@ -367,7 +341,7 @@ fn sequence_report() {
 }
 
 fn criterion_benches(c: &mut Criterion) {
-    let cases = inputs(64);
+    let cases = cold_inputs(64);
     for (name, p) in configs() {
         let Ok(mut mpc) = Mpc::new(p) else { continue };
         let mut i = 0;

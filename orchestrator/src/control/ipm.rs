@@ -4,7 +4,8 @@
 //! (FORMULATION.md, "Solver use"): its answer is never returned as it is, only through the polish
 //! (the active set read off its complementarity, solved and certified by `active_set.rs`), so it
 //! cannot change the optimum, only how fast it is found. Clarabel stays the fallback and the
-//! reference of the tests.
+//! reference of the tests. The polish is offered the iterates before convergence too: the active
+//! set it reads off them is often final several iterations earlier.
 //!
 //! Variables `x = (y, a)`: the smooth problem's y and the L1 balance's epigraph `a_k ≥ |m_k|`
 //! (the one reformulation the smooth form leaves to its active sets). Rows `g_r(x) ≤ 0`, in the
@@ -31,25 +32,33 @@ const TOL_DUAL_REL: f64 = 1e-5;
 /// and the mean complementarity sᵀz / rows below this relative to the same scale. Active rows
 /// then have slack / dual ≈ μ / dual², far below the polish's thresholds.
 const TOL_GAP_REL: f64 = 1e-9;
+/// Iterates are offered to the caller before convergence from this mean complementarity
+/// (relative to the cost gradient's scale) and primal residual (relative to 1 + slack) on:
+/// the active set the polish reads off them is often final long before (N = 10 cold instances:
+/// stable from μ ≈ 10⁻¹…10⁻³, while convergence takes 4–40 iterations more).
+const PROBE_GAP_REL: f64 = 1e-1;
+const PROBE_PRIMAL: f64 = 1e-3;
 /// Diagonal added to the Newton matrix (relative to its largest diagonal entry): the epigraph
 /// and slack variables have no curvature of their own.
 const REGULARISATION: f64 = 1e-13;
 
-/// A converged interior point: `slack`, `dual` per row (order of the module doc).
-#[derive(Debug, Clone)]
-pub struct Solution {
-    pub y: Vec<f64>,
-    pub slack: Vec<f64>,
-    pub dual: Vec<f64>,
-    pub iterations: u32,
+/// An iterate offered to the caller of [`solve`]: the point, its rows' slacks and duals (order
+/// of the module doc), and whether it meets the convergence tolerances.
+pub struct Iterate<'a> {
+    pub y: &'a [f64],
+    pub slack: &'a [f64],
+    pub dual: &'a [f64],
+    pub converged: bool,
 }
 
-/// Why no interior point was returned.
+/// Why no interior point was accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Failure {
     MaxIterations,
     /// The Newton matrix was not positive definite, or a value was not finite.
     Numerical,
+    /// The caller refused the converged point.
+    Refused,
 }
 
 /// The rows' fixed sparsity: row r has entries `col[start[r]..start[r + 1]]`.
@@ -184,8 +193,15 @@ fn step_to_zero(v: &[f64], dv: &[f64]) -> f64 {
     })
 }
 
-/// Solve the step's problem from `y_start` (in the domain: every E_k > 0, I_ex > 0).
-pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
+/// Solve the step's problem from `y_start` (in the domain: every E_k > 0, I_ex > 0). `accept` is
+/// offered the converged point and, before it, every iterate near enough to be worth a look
+/// (mean complementarity within `PROBE_GAP_REL`, rows within `PROBE_PRIMAL`): the first value
+/// it returns ends the solve, with the iterations spent.
+pub fn solve<T>(
+    nlp: &Nlp,
+    y_start: &[f64],
+    mut accept: impl FnMut(&Iterate) -> Option<T>,
+) -> Result<(T, u32), Failure> {
     let (n, dim) = (nlp.n, nlp.dim);
     let nx = dim + n;
     let pat = Pattern::new(nlp);
@@ -194,8 +210,18 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
     // Start: y as given; a_k just above |m_k|; slacks at least 1, duals 1.
     let mut x = vec![0.0; nx];
     x[..dim].copy_from_slice(y_start);
+    // I_ex starts at the middle of its box and its two rows' slacks are their exact distances to
+    // the bounds (linear rows, so they stay exact), so the steps keep I_ex strictly inside: below
+    // I_ex,min the cost λ2 N / I_ex² steepens without bound (its gradient ≈ 10⁸ at 0.1 A) and
+    // iterates that went there stalled with exploding duals (35–50 iterations; one instance of the
+    // bench's 400 per preset went on to Clarabel). The rule-based amplitude clamped 5 % inside the
+    // box instead of the middle: 10 % more iterations on the MPC+ cold instances.
+    let iex_box = nlp.i_ex_box();
+    if let Some((j, lo, hi)) = iex_box {
+        x[j] = 0.5 * (lo + hi);
+    }
     for k in 0..n {
-        x[dim + k] = nlp.mismatch(y_start, k).abs() + 1.0;
+        x[dim + k] = nlp.mismatch(&x[..dim], k).abs() + 1.0;
     }
     let mut ev = Eval {
         g: vec![0.0; m],
@@ -208,6 +234,11 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
     let mut z = vec![1.0; m];
     evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, true);
     let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
+    // The I_ex rows' slacks: their distances to the bounds (above).
+    let exact = iex_box.map_or(0..0, |_| m - 2..m);
+    for r in exact.clone() {
+        s[r] = -ev.g[r];
+    }
 
     let mut kkt = vec![0.0; nx * nx];
     let (mut r_d, mut r_p) = (vec![0.0; nx], vec![0.0; m]);
@@ -233,13 +264,26 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
             .zip(&s)
             .all(|(r, s)| r.abs() <= TOL_PRIMAL * (1.0 + s));
         let dual_ok = r_d.iter().all(|r| r.abs() <= TOL_DUAL_REL * scale);
-        if primal_ok && dual_ok && mu <= TOL_GAP_REL * scale {
-            return Ok(Solution {
-                y: x[..dim].to_vec(),
-                slack: s,
-                dual: z,
-                iterations: iteration,
-            });
+        let converged = primal_ok && dual_ok && mu <= TOL_GAP_REL * scale;
+        let near = iteration > 0
+            && mu <= PROBE_GAP_REL * scale
+            && r_p
+                .iter()
+                .zip(&s)
+                .all(|(r, s)| r.abs() <= PROBE_PRIMAL * (1.0 + s));
+        if converged || near {
+            let iterate = Iterate {
+                y: &x[..dim],
+                slack: &s,
+                dual: &z,
+                converged,
+            };
+            if let Some(t) = accept(&iterate) {
+                return Ok((t, iteration));
+            }
+            if converged {
+                return Err(Failure::Refused);
+            }
         }
         if !(mu.is_finite() && r_d.iter().all(|v| v.is_finite())) {
             return Err(Failure::Numerical);
@@ -304,6 +348,9 @@ pub fn solve(nlp: &Nlp, y_start: &[f64]) -> Result<Solution, Failure> {
             for r in 0..m {
                 s[r] = (s[r] + ds_aff[r]).abs().max(1.0);
                 z[r] = (z[r] + dz_aff[r]).abs().max(1.0);
+            }
+            for r in exact.clone() {
+                s[r] = -ev.g[r];
             }
             evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, false);
             continue;

@@ -6,25 +6,19 @@ use std::time::Instant;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
 
-use super::active_set::ActiveSet;
+use super::active_set::{self, ActiveSet};
 use super::fallback::{self, StoredPlan};
 use super::ipm;
 use super::nlp::Nlp;
 use super::params::MpcParams;
 use super::plan::Plan;
 use super::problem::{self, Layout, ProblemData, S_IB, S_IEX, S_P, S_S, StepData};
-use super::search::{Search, SetMemory, cold_start};
+use super::search::{Polisher, SetMemory, cold_start};
 use super::sparse::Pattern;
 use super::{
-    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Polish, Reject,
-    SolvePath, SolveStatus,
+    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Polish, SolvePath,
+    SolveStatus,
 };
-
-/// Active-set thresholds of the polish (slack < tau · dual), tried in turn.
-const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
-
-/// Active-set repairs of each polish set.
-const MAX_REPAIRS: usize = 3;
 
 /// Our interior-point method runs up to this horizon (its Newton matrix is dense, O((2N)³) per
 /// iteration). Mean over 1200 cold instances (three presets), ours / Clarabel, each + polish:
@@ -238,9 +232,9 @@ impl Mpc {
     /// Solve one step and return the full plan with the decision (None plan on fallback).
     ///
     /// Order: (1) the warm path, if the previous step left a certified active set: a KKT solve
-    /// on it (repaired up to `MAX_REPAIRS` times), accepted only if it passes the full KKT
-    /// check; (2) Clarabel, then the polish of its solution on the active set it identifies;
-    /// (3) the fallbacks.
+    /// on it (and its repairs, `search.rs`), accepted only if it passes the full KKT
+    /// check; (2) our interior point (N ≤ 20), its iterates polished; (3) Clarabel, then the
+    /// polish of its solution on the active set it identifies; (4) the fallbacks.
     pub fn solve(
         &mut self,
         input: &ControllerInput,
@@ -297,34 +291,34 @@ impl Mpc {
                 path,
                 iterations: 0,
                 kkt_solves,
-                polish: Polish::Certified {
-                    newton_iterations: cert.newton_iterations,
-                    dependent_rows: cert.dependent_rows,
-                },
+                polish: certified(&cert),
             };
             let us = start.elapsed().as_secs_f64() * 1e6;
             let (decision, plan) = self.accept(&d, nlp, cos0, cert.y, Some(set), solved, us);
             return (decision, Some(plan));
         }
-        if self.params.solver.interior_point
-            && nlp.n <= IPM_MAX_HORIZON
-            && let Ok(sol) = ipm::solve(
-                nlp,
-                &cold.get_or_init(|| cold_start(&self.params, nlp, &d)).y,
-            )
-            && let (y, Some(set), polish) =
-                polish(nlp, sol.y, &sol.slack, &sol.dual, &mut kkt_solves)
-        {
-            let solved = Solved {
-                status: SolveStatus::Solved,
-                path: SolvePath::InteriorPoint,
-                iterations: sol.iterations,
-                kkt_solves,
-                polish,
-            };
-            let us = start.elapsed().as_secs_f64() * 1e6;
-            let (decision, plan) = self.accept(&d, nlp, cos0, y, Some(set), solved, us);
-            return (decision, Some(plan));
+        if self.params.solver.interior_point && nlp.n <= IPM_MAX_HORIZON {
+            let y_start = &cold.get_or_init(|| cold_start(&self.params, nlp, &d)).y;
+            let mut polisher = Polisher::new(nlp, &mut kkt_solves);
+            let solved = ipm::solve(nlp, y_start, |it| {
+                if it.converged {
+                    polisher.converged(it.y, it.slack, it.dual)
+                } else {
+                    polisher.early(it.y, it.slack, it.dual)
+                }
+            });
+            if let Ok(((cert, set), iterations)) = solved {
+                let solved = Solved {
+                    status: SolveStatus::Solved,
+                    path: SolvePath::InteriorPoint,
+                    iterations,
+                    kkt_solves,
+                    polish: certified(&cert),
+                };
+                let us = start.elapsed().as_secs_f64() * 1e6;
+                let (decision, plan) = self.accept(&d, nlp, cos0, cert.y, Some(set), solved, us);
+                return (decision, Some(plan));
+            }
         }
 
         problem::assemble(&self.layout, &self.params, &d, &mut self.data);
@@ -356,7 +350,17 @@ impl Mpc {
             // Clarabel's nonnegative block (rows in the order the polish reads).
             let sol = &self.solver.solution;
             let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
-            polish(nlp, y0, &sol.s[nn.clone()], &sol.z[nn], &mut kkt_solves)
+            let mut polisher = Polisher::new(nlp, &mut kkt_solves);
+            match polisher.converged(&y0, &sol.s[nn.clone()], &sol.z[nn]) {
+                Some((cert, set)) => {
+                    let polish = certified(&cert);
+                    (cert.y, Some(set), polish)
+                }
+                None => {
+                    let reason = polisher.reason();
+                    (y0, None, Polish::Rejected { reason })
+                }
+            }
         } else {
             (y0, None, Polish::NotRun)
         };
@@ -491,32 +495,12 @@ impl Mpc {
     }
 }
 
-/// Polish an interior-point solution y0 (Clarabel's or ours): KKT solves on the active sets read
-/// off its complementarity (`slack`, `dual`: rows in the order of `ActiveSet::from_complementarity`)
-/// at decreasing thresholds, each distinct set tried once and repaired along its certificate; the
-/// first certified one wins, else y0 is returned `Rejected`.
-fn polish(
-    nlp: &Nlp,
-    y0: Vec<f64>,
-    slack: &[f64],
-    dual: &[f64],
-    kkt_solves: &mut u32,
-) -> (Vec<f64>, Option<ActiveSet>, Polish) {
-    // The mismatches at y0 give the sign of steps whose two mismatch rows are both inactive.
-    let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(&y0, k)).collect();
-    let mut search = Search::new(nlp, kkt_solves);
-    for tau in POLISH_THRESHOLDS {
-        let set = ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau);
-        if let Some((cert, set)) = search.run(&mut vec![(set, y0.clone())], 1 + MAX_REPAIRS) {
-            let polish = Polish::Certified {
-                newton_iterations: cert.newton_iterations,
-                dependent_rows: cert.dependent_rows,
-            };
-            return (cert.y, Some(set), polish);
-        }
+/// The diagnostics of a certified polish.
+fn certified(cert: &active_set::Certified) -> Polish {
+    Polish::Certified {
+        newton_iterations: cert.newton_iterations,
+        dependent_rows: cert.dependent_rows,
     }
-    let reason = search.first_reason.unwrap_or(Reject::Singular);
-    (y0, None, Polish::Rejected { reason })
 }
 
 /// Step-0 balance fields of the diagnostics for a command (slack_kw is the step-0 |mismatch|

@@ -384,6 +384,16 @@ impl Nlp {
         self.iex.map(|_| self.ineqs.len() - 1)
     }
 
+    /// I_ex's index in y and its bounds `(i_ex_min, i_ex_max)` (A): optimised injection only,
+    /// read off the last two rows.
+    pub fn i_ex_box(&self) -> Option<(usize, f64, f64)> {
+        let j = self.iex?;
+        match &self.ineqs[self.ineqs.len() - 2..] {
+            [Ineq::Linear { b: hi, .. }, Ineq::Linear { b: lo, .. }] => Some((j, -lo, *hi)),
+            _ => None,
+        }
+    }
+
     /// Index in [`Nlp::ineqs`] of the battery current bound at the extreme cosine.
     pub fn battery_current_row(&self, upper: bool) -> usize {
         4 * self.n + if upper { 1 } else { 2 }

@@ -37,6 +37,13 @@ const RECENT_TRIES: usize = 2;
 /// Clarabel was still needed on 53–81 % of instances, the median no better than Clarabel +
 /// polish and the p99 3–4× worse (27 ms at N = 100, budget 4 solves).
 const COLD_MAX_HORIZON: usize = 20;
+/// Active-set thresholds of the polish (slack < tau · dual), tried in turn on a converged point.
+const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
+/// Active-set repairs of each polish set.
+const MAX_REPAIRS: usize = 3;
+/// Repairs of a set read off an iterate before convergence ([`Polisher::early`]).
+const EARLY_REPAIRS: usize = 1;
+
 /// Where the cold guesses and the interior point start ([`cold_start`]).
 pub struct ColdStart {
     /// The Newton / interior-point start.
@@ -314,5 +321,67 @@ impl<'a> Search<'a> {
             }
         }
         None
+    }
+}
+
+/// The polish of interior points, ours or Clarabel's: KKT solves on the active sets read off
+/// their complementarity, each distinct set tried once and repaired along its certificate (one
+/// [`Search`], so a set tried on an iterate is not tried again at convergence).
+pub struct Polisher<'a> {
+    search: Search<'a>,
+    /// The set read off the previous iterate offered to [`Polisher::early`].
+    last: Option<ActiveSet>,
+}
+
+impl<'a> Polisher<'a> {
+    pub fn new(nlp: &'a Nlp, kkt_solves: &'a mut u32) -> Self {
+        Self {
+            search: Search::new(nlp, kkt_solves),
+            last: None,
+        }
+    }
+
+    /// An iterate before convergence: its set (at the first threshold) is solved once it reads
+    /// the same on two iterates in a row, a sign that the interior point has settled on it.
+    pub fn early(
+        &mut self,
+        y: &[f64],
+        slack: &[f64],
+        dual: &[f64],
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        let set = self.read(y, slack, dual, POLISH_THRESHOLDS[0]);
+        let settled = self.last.as_ref() == Some(&set);
+        self.last = Some(set.clone());
+        if !settled {
+            return None;
+        }
+        self.search
+            .run(&mut vec![(set, y.to_vec())], 1 + EARLY_REPAIRS)
+    }
+
+    /// A converged point: the sets at decreasing thresholds in turn; the first certified wins.
+    pub fn converged(
+        &mut self,
+        y: &[f64],
+        slack: &[f64],
+        dual: &[f64],
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        POLISH_THRESHOLDS.iter().find_map(|&tau| {
+            let set = self.read(y, slack, dual, tau);
+            self.search
+                .run(&mut vec![(set, y.to_vec())], 1 + MAX_REPAIRS)
+        })
+    }
+
+    /// Why the first set tried was rejected (if none was tried: singular).
+    pub fn reason(&self) -> Reject {
+        self.search.first_reason.unwrap_or(Reject::Singular)
+    }
+
+    fn read(&self, y: &[f64], slack: &[f64], dual: &[f64], tau: f64) -> ActiveSet {
+        // The mismatches give the sign of steps whose two mismatch rows are both inactive.
+        let nlp = self.search.nlp;
+        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(y, k)).collect();
+        ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau)
     }
 }
