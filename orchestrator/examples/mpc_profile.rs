@@ -111,14 +111,17 @@ impl Record {
             q(0.99),
             q(1.0)
         );
-        let mut paths: BTreeMap<&str, (usize, u32)> = BTreeMap::new();
+        let mut paths: BTreeMap<&str, (usize, u32, u32)> = BTreeMap::new();
         for p in s {
             let e = paths.entry(p.path).or_default();
             e.0 += 1;
             e.1 = e.1.max(p.iterations);
+            e.2 += p.iterations;
         }
-        for (path, (count, max_iter)) in paths {
-            println!("  {path}: {count} steps, at most {max_iter} solver iterations");
+        for (path, (count, max_iter, sum)) in paths {
+            println!(
+                "  {path}: {count} steps, solver iterations at most {max_iter}, {sum} in all"
+            );
         }
         println!("slowest steps (µs, step, KKT solves, solver iterations, path):");
         for p in s.iter().rev().take(12) {

@@ -19,9 +19,13 @@ use super::{Reject, SolvePath};
 const WARM_SOLVES: usize = 4;
 /// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
 /// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
-/// 44 µs (MPC− / MPC+ 0.5 Hz / 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
-/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point).
-const COLD_SOLVES: usize = 12;
+/// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
+/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point). 10, not 12,
+/// once the interior point's iterates were polished early (callgrind instructions per instance,
+/// `mpc_profile --cold`): the largest 4.26 / 4.62 / 4.70 M → 3.81 / 4.10 / 4.21 M, all 400 in
+/// all 0 / −5 / −3 %, the median the same; at 8 the largest fell to 3.4–3.75 M but the MPC+
+/// 0.5 Hz median instance became an interior-point one (0.60 → 1.94 M).
+const COLD_SOLVES: usize = 10;
 /// Distinct certified active sets kept (most recent first, with the demand they were certified
 /// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
 /// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
