@@ -119,9 +119,7 @@ impl Record {
             e.2 += p.iterations;
         }
         for (path, (count, max_iter, sum)) in paths {
-            println!(
-                "  {path}: {count} steps, solver iterations at most {max_iter}, {sum} in all"
-            );
+            println!("  {path}: {count} steps, solver iterations at most {max_iter}, {sum} in all");
         }
         println!("slowest steps (µs, step, KKT solves, solver iterations, path):");
         for p in s.iter().rev().take(12) {

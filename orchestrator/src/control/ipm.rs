@@ -61,10 +61,13 @@ pub enum Failure {
     Refused,
 }
 
-/// The rows' fixed sparsity: row r has entries `col[start[r]..start[r + 1]]`.
+/// The rows' fixed sparsity: row r has entries `col[start[r]..start[r + 1]]`; `row` names each
+/// entry's row, so the products with J and Jᵀ are one flat loop over the entries (rows have 1–11
+/// entries: a loop per row cost as much as the arithmetic).
 struct Pattern {
     start: Vec<usize>,
     col: Vec<usize>,
+    row: Vec<usize>,
 }
 
 impl Pattern {
@@ -91,7 +94,10 @@ impl Pattern {
             }
             close(&mut col);
         }
-        Self { start, col }
+        let row = (0..start.len() - 1)
+            .flat_map(|r| std::iter::repeat_n(r, start[r + 1] - start[r]))
+            .collect();
+        Self { start, col, row }
     }
 
     fn rows(&self) -> usize {
@@ -102,11 +108,19 @@ impl Pattern {
         self.start[r]..self.start[r + 1]
     }
 
-    /// Row r's entries `(column, value)`, values from `jac` (laid out on this pattern).
-    fn entries<'a>(&'a self, r: usize, jac: &'a [f64]) -> impl Iterator<Item = (usize, f64)> + 'a {
-        let range = self.range(r);
-        let cols = self.col[range.clone()].iter().copied();
-        cols.zip(jac[range].iter().copied())
+    /// `out += Jᵀ t` (J's values `jac`, laid out on this pattern; t per row).
+    fn add_transpose_times(&self, jac: &[f64], t: &[f64], out: &mut [f64]) {
+        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(jac) {
+            out[c] += v * t[r];
+        }
+    }
+
+    /// `out = J x` (per row).
+    fn times(&self, jac: &[f64], x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(jac) {
+            out[r] += v * x[c];
+        }
     }
 }
 
@@ -251,10 +265,8 @@ pub fn solve<T>(
     for iteration in 0..MAX_ITER {
         // Residuals: r_d = ∇f + Jᵀz, r_p = g + s, μ = sᵀz / m.
         r_d.copy_from_slice(&ev.grad);
+        pat.add_transpose_times(&ev.jac, &z, &mut r_d);
         for r in 0..m {
-            for (c, v) in pat.entries(r, &ev.jac) {
-                r_d[c] += v * z[r];
-            }
             r_p[r] = ev.g[r] + s[r];
         }
         let mu = s.iter().zip(&z).map(|(s, z)| s * z).sum::<f64>() / m as f64;
@@ -322,16 +334,15 @@ pub fn solve<T>(
             for (d, r) in dx.iter_mut().zip(&r_d) {
                 *d = -r;
             }
+            // −Jᵀ S⁻¹ (Z r_p − r_c), with Δs as the row buffer
             for r in 0..m {
-                let t = (z[r] * r_p[r] - r_c[r]) / s[r];
-                for (c, v) in pat.entries(r, &ev.jac) {
-                    dx[c] -= v * t;
-                }
+                ds[r] = -(z[r] * r_p[r] - r_c[r]) / s[r];
             }
+            pat.add_transpose_times(&ev.jac, ds, dx);
             cholesky_solve(&kkt, nx, dx);
+            pat.times(&ev.jac, dx, ds);
             for r in 0..m {
-                let jv: f64 = pat.entries(r, &ev.jac).map(|(c, v)| v * dx[c]).sum();
-                ds[r] = -r_p[r] - jv;
+                ds[r] = -r_p[r] - ds[r];
                 dz[r] = -(r_c[r] + z[r] * ds[r]) / s[r];
             }
         };
