@@ -403,3 +403,75 @@ pub fn solve<T>(
     }
     Err(Failure::MaxIterations)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::params::MpcParams;
+    use crate::control::problem::StepData;
+    use crate::control::search::{Polisher, cold_start};
+
+    /// Two of the bench's cold instances (MPC+ 0.05 Hz, N = 10) on which the iterates once took
+    /// I_ex below I_ex,min, where λ2 N / I_ex² is steep: the duals exploded and the solve stalled
+    /// (35 iterations on the first; the second never converged and went on to Clarabel). Now
+    /// every iterate offered keeps I_ex inside its box and the polished optimum comes within 25
+    /// (17 and 19 at this writing).
+    #[test]
+    fn i_ex_stays_inside_its_box_and_the_stalled_instances_converge() {
+        let params = MpcParams::mpc_plus_0p05hz();
+        let instances = [
+            (
+                1799.3219043403108,
+                12.56872779644118,
+                0.10838918666995331,
+                417.6381677060617,
+                0.07781887558367076,
+            ),
+            (
+                1150.6805758210614,
+                -102.1869673859163,
+                0.7298077275574568,
+                620.814250287626,
+                0.03397789318066397,
+            ),
+        ];
+        for (t, p_demand_kw, soc_b, v_sc, r_s_hat) in instances {
+            let d = StepData {
+                t,
+                p_demand_kw,
+                soc_b,
+                v_sc,
+                r_s_hat,
+            };
+            let nlp = Nlp::new(&params, &d);
+            let (j, lo, hi) = nlp.i_ex_box().expect("optimised injection");
+            let y0 = cold_start(&params, &nlp, &d).y;
+            let mut kkt_solves = 0;
+            let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
+            let mut offered = Vec::new();
+            let solved = solve(&nlp, &y0, |it| {
+                offered.push(it.y[j]);
+                if it.converged {
+                    polisher.converged(it.y, it.slack, it.dual)
+                } else {
+                    polisher.early(it.y, it.slack, it.dual)
+                }
+            });
+            let ((cert, _), iterations) = solved.expect("a certified optimum");
+            println!("t = {t}: {iterations} iterations, I_ex offered {offered:?}");
+            assert!(iterations <= 25, "t = {t}: {iterations} iterations");
+            assert!(!offered.is_empty());
+            for i_ex in offered {
+                assert!(
+                    lo < i_ex && i_ex < hi,
+                    "t = {t}: I_ex = {i_ex} outside [{lo}, {hi}]"
+                );
+            }
+            let i_ex = cert.y[j];
+            assert!(
+                lo - 1e-9 <= i_ex && i_ex <= hi + 1e-9,
+                "certified I_ex = {i_ex}"
+            );
+        }
+    }
+}
