@@ -196,6 +196,30 @@ fn evaluate(
     }
 }
 
+/// Mehrotra's starting point from the first affine step: the slacks and duals it asks for
+/// (s + Δs, z + Δz), shifted to be nonnegative (1.5× the most negative), then each by half the
+/// pairs' complementarity over the other's sum, so that no pair starts far from the centre. On
+/// the bench's 1200 cold instances it took 11–16 % fewer iterations than Gertz and Wright's
+/// |s + Δs|, |z + Δz| kept ≥ 1 (at most 15 / 17 / 17 against 17 / 20 / 20); the second shift at
+/// 0.1, 0.25, 1 or 2 instead of ½ did no better. (z = 1 as it is was far off for this cost: the
+/// slack's price ρ = 10⁴ per kW is what the balance rows' duals must carry; the first steps
+/// were 1e-7 long.)
+fn mehrotra_start(s: &mut [f64], z: &mut [f64], ds: &[f64], dz: &[f64]) {
+    for (v, d) in s.iter_mut().zip(ds).chain(z.iter_mut().zip(dz)) {
+        *v += d;
+    }
+    let lowest = |v: &[f64]| v.iter().copied().fold(f64::MAX, f64::min);
+    let (shift_s, shift_z) = ((-1.5 * lowest(s)).max(0.0), (-1.5 * lowest(z)).max(0.0));
+    s.iter_mut().for_each(|v| *v += shift_s);
+    z.iter_mut().for_each(|v| *v += shift_z);
+    let sz: f64 = s.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+    let (sum_s, sum_z) = (s.iter().sum::<f64>(), z.iter().sum::<f64>());
+    let (centre_s, centre_z) = (0.5 * sz / sum_z, 0.5 * sz / sum_s);
+    // positive in theory; the floor only guards a point where both shifts vanish
+    s.iter_mut().for_each(|v| *v = (*v + centre_s).max(1e-8));
+    z.iter_mut().for_each(|v| *v = (*v + centre_z).max(1e-8));
+}
+
 /// The largest α ≤ 1 keeping `v + α dv` at least `1 − STEP_FRACTION` of v (v > 0).
 fn step_to_zero(v: &[f64], dv: &[f64]) -> f64 {
     v.iter().zip(dv).fold(1.0f64, |a, (&v, &dv)| {
@@ -353,13 +377,7 @@ pub fn solve<T>(
         }
         direction(&r_c, &mut dx_aff, &mut ds_aff, &mut dz_aff);
         if iteration == 0 {
-            // Starting point (Gertz and Wright's heuristic for QPs): the slacks and duals the
-            // affine step asks for, kept away from 0. z = 1 is far off for this cost (the
-            // slack's price ρ = 10⁴ per kW is what the balance rows' duals must carry).
-            for r in 0..m {
-                s[r] = (s[r] + ds_aff[r]).abs().max(1.0);
-                z[r] = (z[r] + dz_aff[r]).abs().max(1.0);
-            }
+            mehrotra_start(&mut s, &mut z, &ds_aff, &dz_aff);
             for r in exact.clone() {
                 s[r] = -ev.g[r];
             }
@@ -415,7 +433,7 @@ mod tests {
     /// I_ex below I_ex,min, where λ2 N / I_ex² is steep: the duals exploded and the solve stalled
     /// (35 iterations on the first; the second never converged and went on to Clarabel). Now
     /// every iterate offered keeps I_ex inside its box and the polished optimum comes within 25
-    /// (17 and 19 at this writing).
+    /// (14 and 14 at this writing).
     #[test]
     fn i_ex_stays_inside_its_box_and_the_stalled_instances_converge() {
         let params = MpcParams::mpc_plus_0p05hz();
