@@ -174,22 +174,31 @@ impl Failure {
 impl ActiveSet {
     /// Cold-start guesses from the problem's structure alone, in the order tried. Inside the
     /// bands the optimum meets the demand exactly at every step but one, which takes the ε
-    /// allowance (in the direction of the demand, usually at step 0), with s = 0; the bounds that
-    /// bind (an I_ex bound, the battery current at the extreme cosine, the SC current where the SC
-    /// alone cannot follow) are then named by the certificates that follow. Second: every step
-    /// pinned, the balance inactive (the first certificate names the step that gains most).
-    /// Third, for a demand beyond what the HESS can serve (the peaks of a drive cycle): every
-    /// step short in the direction of the demand, slack positive, the battery and the SC at
-    /// their current limits at every step (the dual-side update then drops the rows that do not
-    /// bind, all at once).
-    pub fn guesses(nlp: &Nlp, p_demand_kw: f64) -> [Self; 3] {
+    /// allowance (usually at step 0), with s = 0; the bounds that bind (an I_ex bound, the
+    /// battery current at the extreme cosine, the SC current where the SC alone cannot follow)
+    /// are then named by the certificates that follow. First in the direction of the demand,
+    /// second against it: under MPC+ the injected current at step 0 often sets the direction
+    /// (of the 193 MPC+ 0.5 Hz cold instances of the bench no guess certified, 76 had this
+    /// pattern with step 0 short against the demand). Third: every step pinned, the balance
+    /// inactive (the first certificate names the step that gains most). Fourth, for a demand
+    /// beyond what the HESS can serve (the peaks of a drive cycle): every step short in the
+    /// direction of the demand, slack positive, the battery and the SC at their current limits
+    /// at every step (the dual-side update then drops the rows that do not bind, all at once).
+    pub fn guesses(nlp: &Nlp, p_demand_kw: f64) -> [Self; 4] {
         let n = nlp.n;
         let dir: i8 = if p_demand_kw < 0.0 { -1 } else { 1 };
         let mut sigma = vec![0; n];
         sigma[0] = dir;
+        let mut flipped = sigma.clone();
+        flipped[0] = -dir;
         [
             Self {
                 sigma,
+                balance: true,
+                ineqs: vec![0],
+            },
+            Self {
+                sigma: flipped,
                 balance: true,
                 ineqs: vec![0],
             },

@@ -20,12 +20,20 @@ const WARM_SOLVES: usize = 4;
 /// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
 /// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
 /// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
-/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point). 10, not 12,
-/// once the interior point's iterates were polished early (callgrind instructions per instance,
-/// `mpc_profile --cold`): the largest 4.26 / 4.62 / 4.70 M → 3.81 / 4.10 / 4.21 M, all 400 in
-/// all 0 / −5 / −3 %, the median the same; at 8 the largest fell to 3.4–3.75 M but the MPC+
-/// 0.5 Hz median instance became an interior-point one (0.60 → 1.94 M).
-const COLD_SOLVES: usize = 10;
+/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point). 10 once the
+/// interior point's iterates were polished early, 8 once each guess had its own share
+/// (`GUESS_SOLVES`; callgrind instructions per instance, `mpc_profile --cold`): the largest
+/// 4.26 / 4.62 / 4.70 M (12) → 3.39 / 3.98 / 4.04 M (10, shares 4/3/3) → 2.98 / 3.64 / 3.57 M
+/// (8), all 400 together +4 / +8 / +6 % for the last step (more instances reach the interior
+/// point), the medians the same: the worst case is what sizes a real-time controller.
+const COLD_SOLVES: usize = 8;
+/// Of these, each structural guess ([`ActiveSet::guesses`], in order) may spend at most so many
+/// with its repairs: a search that follows one guess's certificates deep rarely ends well, and
+/// the next guesses then had nothing left. On the bench's 400 cold instances per preset (N = 10)
+/// the interior point was needed on 77 / 193 / 130 with 10 solves shared (and no second guess),
+/// on 23 / 123 / 89 with 10 as 4/3/3 (3/3/2, 4/4/2, 4/4/1, 6/4: 26–34 / 124–148 / 88–135), on
+/// 27 / 154 / 110 with 8 as 4/2/2.
+const GUESS_SOLVES: [usize; 4] = [4, 2, 2, COLD_SOLVES];
 /// Distinct certified active sets kept (most recent first, with the demand they were certified
 /// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
 /// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
@@ -208,13 +216,19 @@ impl SetMemory {
         }
         let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
         guesses.splice(0..0, saturated());
+        // The saturated guess (if any) may spend the whole budget, the structural ones their
+        // share of what is left.
+        let caps = std::iter::repeat_n(COLD_SOLVES, guesses.len() - GUESS_SOLVES.len());
         let mut budget = COLD_SOLVES;
-        let found = guesses.into_iter().find_map(|guess| {
-            let before = search.solves;
-            let found = search.run(&mut vec![(guess, cold().y.clone())], budget);
-            budget = budget.saturating_sub(search.solves - before);
-            found
-        });
+        let found = guesses
+            .into_iter()
+            .zip(caps.chain(GUESS_SOLVES))
+            .find_map(|(guess, cap)| {
+                let before = search.solves;
+                let found = search.run(&mut vec![(guess, cold().y.clone())], budget.min(cap));
+                budget = budget.saturating_sub(search.solves - before);
+                found
+            });
         found.map(|(cert, set)| (cert, set, SolvePath::ColdActiveSet))
     }
 }
