@@ -185,6 +185,9 @@ fn old_path(p: &MpcParams) -> Mpc {
     Mpc::new(old).expect("preset")
 }
 
+/// Runs of the new path per cold instance for its best-of time.
+const BEST_OF: usize = 3;
+
 /// Cold solves (memory reset before each): new path vs old path; IPOPT ratio at N = 10.
 fn percentile_report() {
     Pair::header(
@@ -196,12 +199,34 @@ fn percentile_report() {
         let count = if p.horizon >= 50 { 100 } else { 400 };
         let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
         let mut pair = Pair::default();
+        // Each instance's smallest time over BEST_OF runs of the new path: its cost without the
+        // machine's interruptions (one run, as in the row, is what a shared VM adds to it).
+        let mut best = Vec::with_capacity(count);
         for (k, inp) in cases.iter().take(count).enumerate() {
             new.reset();
             old.reset();
-            pair.step(k, &mut new, &mut old, inp);
+            let first = pair
+                .step(k, &mut new, &mut old, inp)
+                .diagnostics
+                .solve_time_us;
+            let again = (1..BEST_OF).map(|_| {
+                new.reset();
+                new.step(inp)
+                    .expect("valid input")
+                    .diagnostics
+                    .solve_time_us
+            });
+            best.push(again.fold(first, f64::min));
         }
         let median = pair.row(&name);
+        best.sort_by(f64::total_cmp);
+        println!(
+            "    {:<16} best of {BEST_OF} runs per instance | µs {:.0} / {:.0} / {:.0}",
+            "new path",
+            percentile(&best, 0.5),
+            percentile(&best, 0.99),
+            percentile(&best, 1.0)
+        );
         if p.horizon == 10 {
             ipopt_ratio(&name, &p, &cases[..100], "the new path", median);
         }

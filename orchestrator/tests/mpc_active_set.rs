@@ -3,7 +3,7 @@
 //! polish on every step (`warm_active_set = false`, `interior_point = false`), and so does our
 //! interior point alone: on random instances in and out of the bands, cold (memory reset)
 //! and along a drive cycle, for every preset and N = 10 and 20 (the cold guesses run up to
-//! N = 20). Both answers are certified by the KKT check, so they are the same point up to the
+//! N = 20), cold also at N = 50 and 100 (our interior point alone). Both answers are certified by the KKT check, so they are the same point up to the
 //! certificate's tolerances; 1e-6 A is asserted. Never a time.
 
 #[path = "../../tests/src/seed.rs"]
@@ -97,11 +97,17 @@ fn cold_solves_match_clarabel_and_polish() {
     let seed = seed::test_seed("cold_solves_match_clarabel_and_polish", 21);
     let mut rng = Rng(seed);
     let (mut instances, mut handed_over) = (0, 0);
-    for n in [10, 20] {
+    for n in [10, 20, 50, 100] {
         for (name, p) in presets(n) {
             let (mut new, mut old) = (Mpc::new(p.clone()).expect("preset"), old_path(&p));
             let mut ipm = interior_point_only(&p);
-            let count = if n == 10 { 200 } else { 60 };
+            // above N = 20 every cold instance goes to the interior point (no cold guesses)
+            let count = match n {
+                10 => 200,
+                20 => 60,
+                50 => 20,
+                _ => 10,
+            };
             let (mut clarabel, mut new_ipm, mut ipm_fell_back) = (0, 0, 0);
             for i in 0..count {
                 let inp = draw(&mut rng, &p.limits, i);
@@ -127,9 +133,9 @@ fn cold_solves_match_clarabel_and_polish() {
         }
     }
     // Our interior point is what runs when no active-set guess certifies: it must carry nearly
-    // all of them. Measured on the bench's 1200 cold instances per horizon: 1 handed over at
-    // N = 10, 11 at N = 20 (≈ 0.9 %, so 2 of a preset's 60 happens: the bound is on the total,
-    // 3–9 of these 1040 over seeds 4–21).
+    // all of them. Measured on the bench's 1200 cold instances per horizon: none handed over at
+    // N = 10, 20, 50 and 100 (once 1 at N = 10, 11 at N = 20 and 2 % at N = 100, before its
+    // stalled dual residuals were accepted: the bound is on the total).
     println!("the interior point alone handed {handed_over} of {instances} to Clarabel");
     assert!(
         handed_over * 50 <= instances,

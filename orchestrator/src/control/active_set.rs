@@ -761,28 +761,38 @@ fn independent_rows(
     y: &[f64],
     work: &mut Newton,
 ) -> (Vec<Row>, bool) {
-    let m = rows.len();
-    // each basis vector with the same combination of the rows' values at y
-    let mut basis: Vec<(DVector<f64>, f64)> = Vec::with_capacity(m);
+    let (m, d) = (rows.len(), t.cols());
+    // the orthonormal basis, row after row (d each), each with the same combination of the
+    // rows' values at y; plain slices (nalgebra's small-vector operations were 80 % of this)
+    let mut basis = vec![0.0; m * d];
+    let mut basis_values = Vec::with_capacity(m);
     let mut kept = Vec::with_capacity(m);
     let mut inconsistent = false;
     work.reset(nlp.dim, 0, m);
     work.fill_rows(nlp, (set, rows, &vec![0.0; m]), y);
+    let mut r = vec![0.0; d];
+    let norm = |v: &[f64]| dense::dot(v, v).sqrt();
     for (i, row) in rows.iter().enumerate() {
-        // row i of J T
-        let mut r = DVector::from_fn(t.cols(), |c, _| {
-            t.col(c).iter().map(|&(j, v)| work.jac[(i, j)] * v).sum()
-        });
+        // row i of J T, reduced against the basis in place
+        for (c, r_c) in r.iter_mut().enumerate() {
+            *r_c = t.col(c).iter().map(|&(j, v)| work.jac[(i, j)] * v).sum();
+        }
         let mut value = work.cval[i];
-        let norm = r.norm();
-        for (q, q_value) in &basis {
-            let coef = q.dot(&r);
-            r -= q * coef;
+        let before = norm(&r);
+        for (q, q_value) in basis.chunks_exact(d).zip(&basis_values) {
+            let coef = dense::dot(q, &r);
+            for (x, q) in r.iter_mut().zip(q) {
+                *x -= coef * q;
+            }
             value -= coef * q_value;
         }
-        let rest = r.norm();
-        if rest > TOL_DEPENDENT_REL * norm {
-            basis.push((r / rest, value / rest));
+        let rest = norm(&r);
+        if rest > TOL_DEPENDENT_REL * before {
+            let q = &mut basis[kept.len() * d..(kept.len() + 1) * d];
+            for (q, x) in q.iter_mut().zip(&r) {
+                *q = x / rest;
+            }
+            basis_values.push(value / rest);
             kept.push(*row);
         } else {
             // where the kept rows hold, this one is `value` to first order

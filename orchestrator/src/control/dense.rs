@@ -4,7 +4,7 @@
 
 /// `aᵀb` with four partial sums: a single running sum is one long chain of dependent additions
 /// (latency-bound, ≈ 4 cycles each), the bulk of a factorisation's time at these sizes.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];
@@ -24,24 +24,18 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// definite in theory; a failure means numerical trouble and the caller hands over to Clarabel).
 pub fn cholesky(k: &mut [f64], d: usize, floor: f64) -> bool {
     for i in 0..d {
-        for j in 0..=i {
-            let (rows_before, row_i) = k.split_at_mut(i * d);
-            let l_j = if j < i {
-                &rows_before[j * d..j * d + j]
-            } else {
-                &row_i[..j]
-            };
-            let v = row_i[j] - dot(&row_i[..j], l_j);
-            if j == i {
-                // also catches NaN
-                if v.is_nan() || v <= floor {
-                    return false;
-                }
-                row_i[i] = v.sqrt();
-            } else {
-                row_i[j] = v / rows_before[j * d + j];
-            }
+        // rows above i are final; row i is computed left to right from them
+        let (above, rest) = k.split_at_mut(i * d);
+        let row_i = &mut rest[..d];
+        for (j, row_j) in above.chunks_exact(d).enumerate() {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], &row_j[..j])) / row_j[j];
         }
+        // also catches NaN
+        let v = row_i[i] - dot(&row_i[..i], &row_i[..i]);
+        if v.is_nan() || v <= floor {
+            return false;
+        }
+        row_i[i] = v.sqrt();
     }
     true
 }

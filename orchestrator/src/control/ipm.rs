@@ -1,6 +1,7 @@
 //! A primal-dual interior-point method for one step's smooth problem (`nlp.rs`), sized for it:
-//! dense Newton systems of `dim + N` unknowns (≈ 23 at N = 10), one Cholesky factorisation per
-//! iteration, Mehrotra's predictor–corrector. It is the cold solver ahead of Clarabel
+//! dense Newton systems in y alone (`dim` unknowns, 13 at N = 10: the epigraph variables are
+//! eliminated in closed form, [`Condensed`]), one Cholesky factorisation per iteration,
+//! Mehrotra's predictor–corrector. It is the cold solver ahead of Clarabel
 //! (FORMULATION.md, "Solver use"): its answer is never returned as it is, only through the polish
 //! (the active set read off its complementarity, solved and certified by `active_set.rs`), so it
 //! cannot change the optimum, only how fast it is found. Clarabel stays the fallback and the
@@ -14,7 +15,7 @@
 //! every [`Nlp::ineqs`] row.
 
 use super::dense::{cholesky, cholesky_solve};
-use super::nlp::{Curvature, Ineq, Nlp};
+use super::nlp::{Curvature, Ineq, Nlp, add_nested_blocks};
 
 /// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
 /// (N = 10) it takes 12–25.
@@ -43,7 +44,8 @@ const PROBE_PRIMAL: f64 = 1e-3;
 const REGULARISATION: f64 = 1e-13;
 
 /// An iterate offered to the caller of [`solve`]: the point, its rows' slacks and duals (order
-/// of the module doc), and whether it meets the convergence tolerances.
+/// of the module doc), and whether it meets the convergence tolerances (or, once, all but the
+/// dual residual's: see `settled` in [`solve`]).
 pub struct Iterate<'a> {
     pub y: &'a [f64],
     pub slack: &'a [f64],
@@ -61,13 +63,40 @@ pub enum Failure {
     Refused,
 }
 
-/// The rows' fixed sparsity: row r has entries `col[start[r]..start[r + 1]]`; `row` names each
-/// entry's row, so the products with J and Jᵀ are one flat loop over the entries (rows have 1–11
-/// entries: a loop per row cost as much as the arithmetic).
+/// The rows' fixed sparsity, in two kinds. Entry by entry: row r has entries
+/// `col[start[r]..start[r + 1]]`, `row` naming each entry's row, so the products with J and Jᵀ
+/// are one flat loop over the entries (rows have 1–4 entries: a loop per row cost as much as the
+/// arithmetic). And the prefix rows ([`PrefixRow`]), whose gradient is one value on the SC powers
+/// of the steps before theirs plus at most one on their own step's: the SC energy band of step k
+/// (∓T_s on p_0 … p_{k−1}) and the SC current of step k ≥ 1 (the same ∂/∂p_j for every j < k,
+/// ±1 on p_k). Entry by entry they were 218 of J's 358 entries and 90 % of JᵀWJ's pairs at
+/// N = 10 (O(N²) and O(N³)); through prefix and suffix sums they cost O(N) and O(N²).
 struct Pattern {
     start: Vec<usize>,
     col: Vec<usize>,
     row: Vec<usize>,
+    /// Sorted by prefix length k; `by_k[k]..by_k[k + 1]` are those of length k (k = 0..=N).
+    prefix: Vec<PrefixRow>,
+    by_k: Vec<usize>,
+    /// Per row, its index in `prefix` if it is a prefix row.
+    slot: Vec<Option<usize>>,
+    p0: usize,
+}
+
+/// A prefix row: IPM row `r`, the prefix p_0 … p_{k−1}, and whether it has an entry on p_k.
+#[derive(Clone, Copy)]
+struct PrefixRow {
+    r: usize,
+    k: usize,
+    own: bool,
+}
+
+/// J's values: on [`Pattern`]'s entries (`vals`), and per prefix row (its prefix value `coef`,
+/// its own step's `own`).
+struct Jacobian {
+    vals: Vec<f64>,
+    coef: Vec<f64>,
+    own: Vec<f64>,
 }
 
 impl Pattern {
@@ -87,17 +116,42 @@ impl Pattern {
         col.push(nlp.s);
         col.extend((0..n).map(|k| dim + k));
         close(&mut col);
-        for ineq in &nlp.ineqs {
+        let mut prefix = Vec::new();
+        for (i, ineq) in nlp.ineqs.iter().enumerate() {
+            let r = 2 * n + 1 + i;
             match ineq {
+                Ineq::Linear { a, .. } if nlp.sc_band_rows().contains(&i) => {
+                    prefix.push(PrefixRow {
+                        r,
+                        k: a.len(),
+                        own: false,
+                    });
+                }
                 Ineq::Linear { a, .. } => col.extend(a.iter().map(|&(j, _)| j)),
-                Ineq::ScCurrent { k, .. } => col.extend(nlp.p0..=nlp.p0 + k),
+                &Ineq::ScCurrent { k, .. } => prefix.push(PrefixRow { r, k, own: true }),
             }
             close(&mut col);
         }
         let row = (0..start.len() - 1)
             .flat_map(|r| std::iter::repeat_n(r, start[r + 1] - start[r]))
             .collect();
-        Self { start, col, row }
+        prefix.sort_by_key(|p| p.k);
+        let by_k = (0..=n + 1)
+            .map(|k| prefix.partition_point(|p| p.k < k))
+            .collect();
+        let mut slot = vec![None; start.len() - 1];
+        for (i, p) in prefix.iter().enumerate() {
+            slot[p.r] = Some(i);
+        }
+        Self {
+            start,
+            col,
+            row,
+            prefix,
+            by_k,
+            slot,
+            p0: nlp.p0,
+        }
     }
 
     fn rows(&self) -> usize {
@@ -108,31 +162,142 @@ impl Pattern {
         self.start[r]..self.start[r + 1]
     }
 
-    /// `out += Jᵀ t` (J's values `jac`, laid out on this pattern; t per row).
-    fn add_transpose_times(&self, jac: &[f64], t: &[f64], out: &mut [f64]) {
-        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(jac) {
+    /// J's storage for this pattern (zeros).
+    fn jacobian(&self) -> Jacobian {
+        Jacobian {
+            vals: vec![0.0; self.col.len()],
+            coef: vec![0.0; self.prefix.len()],
+            own: vec![0.0; self.prefix.len()],
+        }
+    }
+
+    /// `out += Jᵀ t` (t per row).
+    fn add_transpose_times(&self, jac: &Jacobian, t: &[f64], out: &mut [f64]) {
+        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(&jac.vals) {
             out[c] += v * t[r];
+        }
+        // ∂/∂p_j: Σ over the prefix rows longer than j, a suffix sum
+        let mut suffix = 0.0;
+        for j in (0..self.by_k.len() - 2).rev() {
+            for i in self.by_k[j + 1]..self.by_k[j + 2] {
+                suffix += jac.coef[i] * t[self.prefix[i].r];
+            }
+            out[self.p0 + j] += suffix;
+        }
+        for (i, p) in self.prefix.iter().enumerate().filter(|(_, p)| p.own) {
+            out[self.p0 + p.k] += jac.own[i] * t[p.r];
         }
     }
 
     /// `out = J x` (per row).
-    fn times(&self, jac: &[f64], x: &[f64], out: &mut [f64]) {
+    fn times(&self, jac: &Jacobian, x: &[f64], out: &mut [f64]) {
         out.fill(0.0);
-        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(jac) {
+        for ((&c, &r), &v) in self.col.iter().zip(&self.row).zip(&jac.vals) {
             out[r] += v * x[c];
+        }
+        // Σ_{j<k} p_j, a prefix sum
+        let mut partial = 0.0;
+        for k in 0..self.by_k.len() - 1 {
+            if k > 0 {
+                partial += x[self.p0 + k - 1];
+            }
+            for i in self.by_k[k]..self.by_k[k + 1] {
+                let p = self.prefix[i];
+                out[p.r] = jac.coef[i] * partial;
+                if p.own {
+                    out[p.r] += jac.own[i] * x[self.p0 + k];
+                }
+            }
+        }
+    }
+
+    /// Add `Σ_r w_r ∇g_r ∇g_rᵀ` of the prefix rows to `kkt` (lower triangle, row-major, order
+    /// `order`): per prefix length k, `α_k 1 1ᵀ` on p_0 … p_{k−1} (a suffix sum per entry), `β_k`
+    /// between p_k and each of them, `γ_k` on p_k. `sums`: scratch.
+    fn add_prefix_weighted(
+        &self,
+        jac: &Jacobian,
+        w: &[f64],
+        order: usize,
+        sums: &mut Vec<f64>,
+        kkt: &mut [f64],
+    ) {
+        let n = self.by_k.len() - 2;
+        sums.clear();
+        sums.resize(3 * (n + 1), 0.0);
+        let (alpha, rest) = sums.split_at_mut(n + 1);
+        let (beta, gamma) = rest.split_at_mut(n + 1);
+        for (i, p) in self.prefix.iter().enumerate() {
+            let (c, o, w) = (jac.coef[i], jac.own[i], w[p.r]);
+            alpha[p.k] += w * c * c;
+            if p.own {
+                beta[p.k] += w * c * o;
+                gamma[p.k] += w * o * o;
+            }
+        }
+        let p0 = self.p0;
+        // entry (p_i, p_j), i ≥ j: Σ_{k > i} α_k
+        let mut suffix = 0.0;
+        for i in (0..n).rev() {
+            suffix += alpha[i + 1];
+            let row = &mut kkt[(p0 + i) * order + p0..(p0 + i) * order + p0 + i + 1];
+            for entry in row.iter_mut() {
+                *entry += suffix;
+            }
+        }
+        for k in 0..n {
+            let row = &mut kkt[(p0 + k) * order + p0..(p0 + k) * order + p0 + k + 1];
+            let (before, diagonal) = row.split_at_mut(k);
+            for entry in before {
+                *entry += beta[k];
+            }
+            diagonal[0] += gamma[k];
+        }
+    }
+
+    /// Row r of J, dense (length `out.len()`; tests).
+    #[cfg(test)]
+    fn dense_row(&self, jac: &Jacobian, r: usize, out: &mut [f64]) {
+        out.fill(0.0);
+        for idx in self.range(r) {
+            out[self.col[idx]] += jac.vals[idx];
+        }
+        for (i, p) in self.prefix.iter().enumerate().filter(|(_, p)| p.r == r) {
+            for v in &mut out[self.p0..self.p0 + p.k] {
+                *v += jac.coef[i];
+            }
+            if p.own {
+                out[self.p0 + p.k] += jac.own[i];
+            }
         }
     }
 }
 
-/// Everything evaluated at one point: g, the rows' gradients (values on [`Pattern`]), the cost
-/// gradient, and the Lagrangian's Hessian in y (dense, column-major, dim × dim).
+/// Everything evaluated at one point: g, the rows' gradients, the cost gradient, and the
+/// Lagrangian's Hessian in y (dense, column-major, dim × dim).
 struct Eval {
     g: Vec<f64>,
-    jac: Vec<f64>,
+    jac: Jacobian,
     grad: Vec<f64>,
     hess: nalgebra::DMatrix<f64>,
     /// The Hessian operator's storage (`hess` is filled from it).
     curv: Curvature,
+    /// Per prefix length k, the SC current rows' weighted curvature (scratch of `evaluate`).
+    curv_sums: Vec<f64>,
+}
+
+impl Eval {
+    /// Storage for `nlp`'s rows on `pat` (zeros).
+    fn new(nlp: &Nlp, pat: &Pattern) -> Self {
+        Self {
+            g: vec![0.0; pat.rows()],
+            jac: pat.jacobian(),
+            grad: vec![0.0; nlp.dim + nlp.n],
+            hess: nalgebra::DMatrix::zeros(nlp.dim, nlp.dim),
+            curv: Curvature::default(),
+            curv_sums: Vec::new(),
+        }
+    }
 }
 
 /// `first`: also the gradients of the linear rows, which do not change with x (later calls
@@ -159,7 +324,7 @@ fn evaluate(
                 continue;
             }
             let range = pat.range(r);
-            let vals = &mut ev.jac[range];
+            let vals = &mut ev.jac.vals[range];
             // ∇m_k: i_b, [I_ex], p_k (the pattern of `Pattern::new`), then −a_k.
             let grad = nlp.mismatch_grad(k);
             let used = if nlp.iex.is_some() {
@@ -178,22 +343,37 @@ fn evaluate(
     let b = 2 * n;
     ev.g[b] = x[dim..].iter().sum::<f64>() - y[nlp.s] - nlp.epsilon;
     if first {
-        let vals = &mut ev.jac[pat.range(b)];
+        let vals = &mut ev.jac.vals[pat.range(b)];
         vals[0] = -1.0;
         vals[1..].fill(1.0);
     }
     nlp.ineq_values(y, &mut ev.g[b + 1..]);
+    ev.curv_sums.clear();
+    ev.curv_sums.resize(n + 1, 0.0);
     for (i, ineq) in nlp.ineqs.iter().enumerate() {
         let r = b + 1 + i;
         if !first && matches!(ineq, Ineq::Linear { .. }) {
             continue;
         }
-        // The active rows' curvature enters the Lagrangian's Hessian with their multiplier.
-        nlp.ineq_derivatives(i, y, row, z[r], &mut ev.hess);
+        nlp.ineq_gradient(i, y, row);
+        // The active rows' curvature enters the Lagrangian's Hessian with their multiplier: a
+        // constant on p_0 … p_{k−1} (SC current rows), summed per k and added at once.
+        if let Some((_, k, h)) = nlp.ineq_curvature(i, y, z[r]) {
+            ev.curv_sums[k] += h;
+        }
         for idx in pat.range(r) {
-            ev.jac[idx] = row[pat.col[idx]];
+            ev.jac.vals[idx] = row[pat.col[idx]];
+        }
+        if let Some(slot) = pat.slot[r] {
+            let p = pat.prefix[slot];
+            // every prefix row has k ≥ 1: its value is p_0's
+            ev.jac.coef[slot] = row[nlp.p0];
+            if p.own {
+                ev.jac.own[slot] = row[nlp.p0 + p.k];
+            }
         }
     }
+    add_nested_blocks(&mut ev.hess, nlp.p0, &ev.curv_sums);
 }
 
 /// Mehrotra's starting point from the first affine step: the slacks and duals it asks for
@@ -231,6 +411,159 @@ fn step_to_zero(v: &[f64], dv: &[f64]) -> f64 {
     })
 }
 
+/// The Newton system with the epigraph variables a eliminated. Only the mismatch rows
+/// `±m_k − a_k ≤ 0` (weights w₁, w₂) and the balance row `Σ a − s − ε ≤ 0` (w_b) hold a, so its
+/// block is `D + w_b 11ᵀ` (D = diag(w₁ + w₂)), inverted in closed form (Sherman–Morrison), and the
+/// Schur complement onto y is `Σ_k 4 w₁w₂/(w₁+w₂) ∇m_k∇m_kᵀ + β (u + e_s)(u + e_s)ᵀ` with
+/// `β = w_b / (1 + w_b Σ 1/d_k)`, `u = Σ_k (w₂ − w₁)/(w₁ + w₂) ∇m_k`: every term bounded as the
+/// weights grow (near the end they span ≈ 10²⁰), where the textbook `A − B D⁻¹ Bᵀ` cancels
+/// huge terms. The Cholesky factorisation is then of order dim (13 at N = 10 for MPC+) instead
+/// of dim + N: the factorisation was a fifth of an iteration.
+struct Condensed {
+    /// 1 / d_k per step, d_k = w₁ + w₂ + ρ (ρ: [`Condensed::a_regularisation`]).
+    q: Vec<f64>,
+    /// (w₂ − w₁) / d_k per step.
+    cq: Vec<f64>,
+    beta: f64,
+    /// u + e_s (dim).
+    u: Vec<f64>,
+    /// Scratch of [`Pattern::add_prefix_weighted`] (the Newton matrix's other rows).
+    sums: Vec<f64>,
+}
+
+impl Condensed {
+    fn new(n: usize) -> Self {
+        Self {
+            q: vec![0.0; n],
+            cq: vec![0.0; n],
+            beta: 0.0,
+            u: Vec::new(),
+            sums: Vec::new(),
+        }
+    }
+
+    /// The diagonal added to the a block, as to the y block's (relative to its largest entry):
+    /// a step whose two rows have lost their weight keeps a finite Δa_k.
+    fn a_regularisation(n: usize, w: &[f64]) -> f64 {
+        let w_b = w[2 * n];
+        REGULARISATION * (0..n).fold(1.0f64, |b, k| b.max(w[2 * k] + w[2 * k + 1] + w_b))
+    }
+
+    /// Add the condensed mismatch and balance rows to `kkt` (lower triangle, row-major, dim ×
+    /// dim), from the rows' weights `w` (the order of the module doc).
+    fn assemble(&mut self, nlp: &Nlp, w: &[f64], kkt: &mut [f64]) {
+        let (n, dim) = (nlp.n, nlp.dim);
+        self.u.clear();
+        self.u.resize(dim, 0.0);
+        let mut sum_q = 0.0;
+        let w_b = w[2 * n];
+        let rho = Self::a_regularisation(n, w);
+        for k in 0..n {
+            let (w1, w2) = (w[2 * k], w[2 * k + 1]);
+            let d = w1 + w2 + rho;
+            self.q[k] = 1.0 / d;
+            self.cq[k] = (w2 - w1) / d;
+            sum_q += self.q[k];
+            // (w₁ + w₂) − (w₂ − w₁)² / d, without the cancellation
+            let e = 4.0 * w1 * (w2 / d) + rho * ((w1 + w2) / d);
+            let grad = nlp.mismatch_grad(k);
+            for (a, &(ca, ga)) in grad.iter().enumerate() {
+                self.u[ca] += self.cq[k] * ga;
+                for &(cb, gb) in &grad[..=a] {
+                    // I_ex's entry may be a zero at index 0 (MPC−): any order of the pair then
+                    let (hi, lo) = (ca.max(cb), ca.min(cb));
+                    kkt[hi * dim + lo] += e * ga * gb;
+                }
+            }
+        }
+        self.beta = w_b / (1.0 + w_b * sum_q);
+        self.u[nlp.s] += 1.0;
+        for i in 0..dim {
+            let bu = self.beta * self.u[i];
+            for (entry, &uj) in kkt[i * dim..i * dim + i + 1].iter_mut().zip(&self.u) {
+                *entry += bu * uj;
+            }
+        }
+    }
+
+    /// Solve the full Newton system for `(Δy, Δa)` in place (`x`: the right-hand side, dim + N)
+    /// with the factor of the condensed matrix.
+    fn solve(&self, nlp: &Nlp, factor: &[f64], x: &mut [f64]) {
+        let (n, dim) = (nlp.n, nlp.dim);
+        let (y, a) = x.split_at_mut(dim);
+        // the right-hand side condensed: r_y − V (D + w_b 11ᵀ)⁻¹ r_a, V's column k being
+        // (w₂ − w₁) ∇m_k − w_b e_s
+        let tau: f64 = self.q.iter().zip(a.iter()).map(|(q, t)| q * t).sum();
+        for (k, (t, cq)) in a.iter().zip(&self.cq).enumerate() {
+            let coef = cq * (t - self.beta * tau);
+            for (j, g) in nlp.mismatch_grad(k) {
+                y[j] -= coef * g;
+            }
+        }
+        y[nlp.s] += self.beta * tau;
+        cholesky_solve(factor, dim, y);
+        // Δa = (D + w_b 11ᵀ)⁻¹ (r_a − Vᵀ Δy)
+        for (k, (t, (cq, q))) in a.iter_mut().zip(self.cq.iter().zip(&self.q)).enumerate() {
+            let dm: f64 = nlp.mismatch_grad(k).iter().map(|&(j, g)| g * y[j]).sum();
+            *t -= cq / q * dm;
+        }
+        let tau: f64 = self.q.iter().zip(a.iter()).map(|(q, t)| q * t).sum();
+        let shift = self.beta * (y[nlp.s] - tau);
+        for (t, q) in a.iter_mut().zip(&self.q) {
+            *t = q * (*t + shift);
+        }
+        debug_assert_eq!(a.len(), n);
+    }
+}
+
+/// The Newton matrix `∇²L + Jᵀ W J` (W = Z S⁻¹, the rows' weights `w`) condensed onto y
+/// ([`Condensed`]) into `kkt` (dim × dim), Cholesky-factorised in place; false if it is not
+/// numerically positive definite.
+fn newton_matrix(
+    nlp: &Nlp,
+    pat: &Pattern,
+    ev: &Eval,
+    w: &[f64],
+    cond: &mut Condensed,
+    kkt: &mut [f64],
+) -> bool {
+    let dim = nlp.dim;
+    assemble_newton(nlp, pat, ev, w, cond, kkt);
+    let biggest = (0..dim).fold(1.0f64, |b, j| b.max(kkt[j * dim + j]));
+    for j in 0..dim {
+        kkt[j * dim + j] += REGULARISATION * biggest;
+    }
+    cholesky(kkt, dim, 1e-300)
+}
+
+/// [`newton_matrix`] before its regularisation and factorisation.
+fn assemble_newton(
+    nlp: &Nlp,
+    pat: &Pattern,
+    ev: &Eval,
+    w: &[f64],
+    cond: &mut Condensed,
+    kkt: &mut [f64],
+) {
+    let dim = nlp.dim;
+    kkt.copy_from_slice(ev.hess.as_slice()); // symmetric: row-major = column-major
+    cond.assemble(nlp, w, kkt);
+    // The other rows hold y only. Lower triangle only (row-major: row ≥ column); each row's
+    // columns are increasing.
+    for (r, &w_r) in w.iter().enumerate().skip(2 * nlp.n + 1) {
+        let range = pat.range(r);
+        let (cols, vals) = (&pat.col[range.clone()], &ev.jac.vals[range]);
+        for (a, (&ca, &ja)) in cols.iter().zip(vals).enumerate() {
+            let va = w_r * ja;
+            let row = &mut kkt[ca * dim..ca * dim + ca + 1];
+            for (&cb, &jb) in cols[..=a].iter().zip(&vals[..=a]) {
+                row[cb] += va * jb;
+            }
+        }
+    }
+    pat.add_prefix_weighted(&ev.jac, w, dim, &mut cond.sums, kkt);
+}
+
 /// Solve the step's problem from `y_start` (in the domain: every E_k > 0, I_ex > 0). `accept` is
 /// offered the converged point and, before it, every iterate near enough to be worth a look
 /// (mean complementarity within `PROBE_GAP_REL`, rows within `PROBE_PRIMAL`): the first value
@@ -261,24 +594,24 @@ pub fn solve<T>(
     for k in 0..n {
         x[dim + k] = nlp.mismatch(&x[..dim], k).abs() + 1.0;
     }
-    let mut ev = Eval {
-        g: vec![0.0; m],
-        jac: vec![0.0; pat.col.len()],
-        grad: vec![0.0; nx],
-        hess: nalgebra::DMatrix::zeros(dim, dim),
-        curv: Curvature::default(),
-    };
+    let mut ev = Eval::new(nlp, &pat);
     let mut row = vec![0.0; dim];
     let mut z = vec![1.0; m];
     evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, true);
     let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
     // The I_ex rows' slacks: their distances to the bounds (above).
     let exact = iex_box.map_or(0..0, |_| m - 2..m);
-    for r in exact.clone() {
-        s[r] = -ev.g[r];
-    }
+    let keep_exact = |s: &mut [f64], g: &[f64]| {
+        s[exact.clone()]
+            .iter_mut()
+            .zip(&g[exact.clone()])
+            .for_each(|(s, g)| *s = -g)
+    };
+    keep_exact(&mut s, &ev.g);
 
-    let mut kkt = vec![0.0; nx * nx];
+    // The Newton matrix in y alone (the epigraph variables a eliminated: `Condensed`).
+    let mut kkt = vec![0.0; dim * dim];
+    let mut cond = Condensed::new(n);
     let (mut r_d, mut r_p) = (vec![0.0; nx], vec![0.0; m]);
     let (mut dx, mut ds, mut dz) = (vec![0.0; nx], vec![0.0; m], vec![0.0; m]);
     let (mut dx_aff, mut ds_aff, mut dz_aff) = (vec![0.0; nx], vec![0.0; m], vec![0.0; m]);
@@ -286,6 +619,7 @@ pub fn solve<T>(
     let mut r_c = vec![0.0; m];
     let mut trial = vec![0.0; nx];
 
+    let mut offered_settled = false;
     for iteration in 0..MAX_ITER {
         // Residuals: r_d = ∇f + Jᵀz, r_p = g + s, μ = sᵀz / m.
         r_d.copy_from_slice(&ev.grad);
@@ -300,7 +634,13 @@ pub fn solve<T>(
             .zip(&s)
             .all(|(r, s)| r.abs() <= TOL_PRIMAL * (1.0 + s));
         let dual_ok = r_d.iter().all(|r| r.abs() <= TOL_DUAL_REL * scale);
-        let converged = primal_ok && dual_ok && mu <= TOL_GAP_REL * scale;
+        // Complementarity and rows converged: the active set reads plainly even where the dual
+        // residual has stalled above its tolerance (rounding in the ill-conditioned Newton
+        // matrix: at N = 100 it stayed at 10⁻⁵…10⁻² relative for 30 iterations while μ fell to
+        // 10⁻²¹, and 2 % of the bench's cold instances ran out of iterations), so it is offered
+        // as converged once; refused, the iterations go on.
+        let settled = primal_ok && mu <= TOL_GAP_REL * scale;
+        let converged = settled && dual_ok;
         let near = iteration > 0
             && mu <= PROBE_GAP_REL * scale
             && r_p
@@ -308,11 +648,13 @@ pub fn solve<T>(
                 .zip(&s)
                 .all(|(r, s)| r.abs() <= PROBE_PRIMAL * (1.0 + s));
         if converged || near {
+            let first_settled = settled && !offered_settled;
+            offered_settled |= settled;
             let iterate = Iterate {
                 y: &x[..dim],
                 slack: &s,
                 dual: &z,
-                converged,
+                converged: converged || first_settled,
             };
             if let Some(t) = accept(&iterate) {
                 return Ok((t, iteration));
@@ -325,30 +667,12 @@ pub fn solve<T>(
             return Err(Failure::Numerical);
         }
 
-        // Newton matrix ∇²L + Jᵀ W J (W = Z S⁻¹), factorised once for both directions.
-        kkt.fill(0.0);
-        for j in 0..dim {
-            // symmetric: column j of the Hessian is row j
-            kkt[j * nx..j * nx + dim].copy_from_slice(&ev.hess.as_slice()[j * dim..(j + 1) * dim]);
+        // Newton matrix ∇²L + Jᵀ W J (W = Z S⁻¹) condensed onto y, factorised once for both
+        // directions.
+        for ((w, z), s) in w.iter_mut().zip(&z).zip(&s) {
+            *w = z / s;
         }
-        // Lower triangle only (row-major: row ≥ column); each row's columns are increasing.
-        for r in 0..m {
-            w[r] = z[r] / s[r];
-            let range = pat.range(r);
-            let (cols, vals) = (&pat.col[range.clone()], &ev.jac[range]);
-            for (a, (&ca, &ja)) in cols.iter().zip(vals).enumerate() {
-                let va = w[r] * ja;
-                let row = &mut kkt[ca * nx..ca * nx + ca + 1];
-                for (&cb, &jb) in cols[..=a].iter().zip(&vals[..=a]) {
-                    row[cb] += va * jb;
-                }
-            }
-        }
-        let biggest = (0..nx).fold(1.0f64, |b, j| b.max(kkt[j * nx + j]));
-        for j in 0..nx {
-            kkt[j * nx + j] += REGULARISATION * biggest;
-        }
-        if !cholesky(&mut kkt, nx, 1e-300) {
+        if !newton_matrix(nlp, &pat, &ev, &w, &mut cond, &mut kkt) {
             return Err(Failure::Numerical);
         }
 
@@ -363,7 +687,7 @@ pub fn solve<T>(
                 ds[r] = -(z[r] * r_p[r] - r_c[r]) / s[r];
             }
             pat.add_transpose_times(&ev.jac, ds, dx);
-            cholesky_solve(&kkt, nx, dx);
+            cond.solve(nlp, &kkt, dx);
             pat.times(&ev.jac, dx, ds);
             for r in 0..m {
                 ds[r] = -r_p[r] - ds[r];
@@ -378,9 +702,7 @@ pub fn solve<T>(
         direction(&r_c, &mut dx_aff, &mut ds_aff, &mut dz_aff);
         if iteration == 0 {
             mehrotra_start(&mut s, &mut z, &ds_aff, &dz_aff);
-            for r in exact.clone() {
-                s[r] = -ev.g[r];
-            }
+            keep_exact(&mut s, &ev.g);
             evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, false);
             continue;
         }
@@ -429,6 +751,115 @@ mod tests {
     use crate::control::problem::StepData;
     use crate::control::search::{Polisher, cold_start};
 
+    /// The rows' gradients as [`Pattern`] stores them are the NLP's; the condensed Newton system
+    /// solves the full one, (Δy, Δa), against a dense LU of the full matrix (order dim + N, the y block regularised as the condensed one), seeded: with the
+    /// weights within 10^±2 the solutions agree; spread over 10^±10 as at the end of a solve,
+    /// the backward error stays small (at this seed at most 7e-12, the dense LU's 1e-16; the
+    /// interior point needs directions, not exact solves, and took the same iterations on the
+    /// bench's 1200 cold instances as with the full system).
+    #[test]
+    fn the_condensed_newton_system_solves_the_full_one() {
+        let seed = 0x5EED_u64;
+        println!("seed {seed:#x}");
+        let mut state = seed;
+        let mut uniform = |lo: f64, hi: f64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for (preset, params) in [
+            ("MPC−", MpcParams::mpc_minus()),
+            ("MPC+ 0.05 Hz", MpcParams::mpc_plus_0p05hz()),
+        ] {
+            for trial in 0..20 {
+                let d = StepData {
+                    t: uniform(0.0, 2000.0),
+                    p_demand_kw: uniform(-120.0, 150.0),
+                    soc_b: uniform(0.25, 0.85),
+                    v_sc: uniform(330.0, 612.0),
+                    r_s_hat: uniform(0.03, 0.09),
+                };
+                let nlp = Nlp::new(&params, &d);
+                let pat = Pattern::new(&nlp);
+                let (n, dim, m) = (nlp.n, nlp.dim, pat.rows());
+                let nx = dim + n;
+                let mut x = vec![0.0; nx];
+                x[..dim].copy_from_slice(&cold_start(&params, &nlp, &d).y);
+                let mut ev = Eval::new(&nlp, &pat);
+                let z = vec![1.0; m];
+                evaluate(&nlp, &pat, &x, &z, &mut ev, &mut vec![0.0; dim], true);
+                // even trials: weights within 10^±2 (well conditioned: the solutions must agree);
+                // odd: 10^±10, as at the end of a solve (only the backward error is bounded)
+                let decades = if trial % 2 == 0 { 2.0 } else { 10.0 };
+                let w: Vec<f64> = (0..m)
+                    .map(|_| 10f64.powf(uniform(-decades, decades)))
+                    .collect();
+                let rhs: Vec<f64> = (0..nx).map(|_| uniform(-1.0, 1.0)).collect();
+
+                let mut kkt = vec![0.0; dim * dim];
+                let mut cond = Condensed::new(n);
+                assert!(newton_matrix(&nlp, &pat, &ev, &w, &mut cond, &mut kkt));
+                let mut condensed = rhs.clone();
+                cond.solve(&nlp, &kkt, &mut condensed);
+
+                // the full matrix, as the condensed one before its factorisation
+                let mut full = nalgebra::DMatrix::<f64>::zeros(nx, nx);
+                full.view_mut((0, 0), (dim, dim)).copy_from(&ev.hess);
+                let mut grad = vec![0.0; nx];
+                // the pattern's rows are the NLP's gradients
+                let mut expected = vec![0.0; dim];
+                for (i, r) in (2 * n + 1..m).enumerate() {
+                    pat.dense_row(&ev.jac, r, &mut grad);
+                    nlp.ineq_gradient(i, &x[..dim], &mut expected);
+                    assert_eq!(grad[..dim], expected[..], "{preset}: row {i}");
+                }
+                for (r, &w_r) in w.iter().enumerate() {
+                    pat.dense_row(&ev.jac, r, &mut grad);
+                    let grad = nalgebra::DVector::from_column_slice(&grad);
+                    full += w_r * &grad * grad.transpose();
+                }
+                // the regularisation of `newton_matrix`: relative to the condensed diagonal
+                let mut plain = vec![0.0; dim * dim];
+                assemble_newton(&nlp, &pat, &ev, &w, &mut Condensed::new(n), &mut plain);
+                let biggest = (0..dim).fold(1.0f64, |b, j| b.max(plain[j * dim + j]));
+                for j in 0..dim {
+                    full[(j, j)] += REGULARISATION * biggest;
+                }
+                for k in 0..n {
+                    full[(dim + k, dim + k)] += Condensed::a_regularisation(n, &w);
+                }
+                // backward error ‖K x − b‖ / (‖K‖ ‖x‖ + ‖b‖): what a stable solve guarantees
+                // (the matrix's condition number, ≈ 10²⁰ here, bounds only the forward error)
+                let b = nalgebra::DVector::from_column_slice(&rhs);
+                let backward = |x: &nalgebra::DVector<f64>| {
+                    (&full * x - &b).amax() / (full.amax() * x.amax() + b.amax())
+                };
+                let reference = full
+                    .clone()
+                    .lu()
+                    .solve(&b)
+                    .expect("a regular Newton matrix");
+                let ours = backward(&nalgebra::DVector::from_column_slice(&condensed));
+                let dense = backward(&reference);
+                assert!(
+                    ours <= 1e-10,
+                    "{preset} trial {trial}: backward error {ours:e} (dense LU {dense:e})"
+                );
+                if trial % 2 == 0 {
+                    let error = condensed
+                        .iter()
+                        .zip(reference.iter())
+                        .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+                    assert!(
+                        error <= 1e-9 * reference.amax(),
+                        "{preset} trial {trial}: |condensed − dense| = {error:e}"
+                    );
+                }
+            }
+        }
+    }
+
     /// Two of the bench's cold instances (MPC+ 0.05 Hz, N = 10) on which the iterates once took
     /// I_ex below I_ex,min, where λ2 N / I_ex² is steep: the duals exploded and the solve stalled
     /// (35 iterations on the first; the second never converged and went on to Clarabel). Now
@@ -469,11 +900,7 @@ mod tests {
             let mut offered = Vec::new();
             let solved = solve(&nlp, &y0, |it| {
                 offered.push(it.y[j]);
-                if it.converged {
-                    polisher.converged(it.y, it.slack, it.dual)
-                } else {
-                    polisher.early(it.y, it.slack, it.dual)
-                }
+                polisher.offer(it)
             });
             let ((cert, _), iterations) = solved.expect("a certified optimum");
             println!("t = {t}: {iterations} iterations, I_ex offered {offered:?}");

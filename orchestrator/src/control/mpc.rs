@@ -20,10 +20,12 @@ use super::{
     SolveStatus,
 };
 
-/// Our interior-point method runs up to this horizon (its Newton matrix is dense, O((2N)³) per
-/// iteration). Mean over 1200 cold instances (three presets), ours / Clarabel, each + polish:
-/// 188–195 / 340–416 µs at N = 10, 534–561 / 732–780 at N = 20, 4036–4722 / 1982–2156 at N = 50.
-const IPM_MAX_HORIZON: usize = 20;
+/// Our interior-point method runs up to this horizon (the largest the bench measures; its
+/// Newton matrix is dense, of order N + 3, its rows O(N) each: `ipm.rs`). Cold median on the
+/// bench's instances, ours / Clarabel, each + polish (`benches/mpc.rs`, one run, this VM):
+/// 557–928 / 1863–3127 µs at N = 50, 2384–3470 / 4321–6740 µs at N = 100. (It was 20 while the
+/// Newton matrix was of order 2N + 3 with O(N³) assembly: 4.0–4.7 against 2.0–2.2 ms at N = 50.)
+const IPM_MAX_HORIZON: usize = 100;
 
 /// The memory of an [`Mpc`] between solves, in plain data (see [`Mpc::memory`]).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -233,7 +235,7 @@ impl Mpc {
     ///
     /// Order: (1) the warm path, if the previous step left a certified active set: a KKT solve
     /// on it (and its repairs, `search.rs`), accepted only if it passes the full KKT
-    /// check; (2) our interior point (N ≤ 20), its iterates polished; (3) Clarabel, then the
+    /// check; (2) our interior point (N ≤ 100), its iterates polished; (3) Clarabel, then the
     /// polish of its solution on the active set it identifies; (4) the fallbacks.
     pub fn solve(
         &mut self,
@@ -300,13 +302,7 @@ impl Mpc {
         if self.params.solver.interior_point && nlp.n <= IPM_MAX_HORIZON {
             let y_start = &cold.get_or_init(|| cold_start(&self.params, nlp, &d)).y;
             let mut polisher = Polisher::new(nlp, &mut kkt_solves);
-            let solved = ipm::solve(nlp, y_start, |it| {
-                if it.converged {
-                    polisher.converged(it.y, it.slack, it.dual)
-                } else {
-                    polisher.early(it.y, it.slack, it.dual)
-                }
-            });
+            let solved = ipm::solve(nlp, y_start, |it| polisher.offer(it));
             if let Ok(((cert, set), iterations)) = solved {
                 let solved = Solved {
                     status: SolveStatus::Solved,

@@ -201,6 +201,25 @@ impl Curvature {
     }
 }
 
+/// `Σ_k sums[k]` added to every entry (j, l) of `hess` with j, l in first..first + k: nested
+/// blocks from one corner, in O(N²) by suffix sums (block by block it is O(N³): at N = 100 the SC
+/// current rows' curvature was most of an interior-point iteration).
+pub fn add_nested_blocks(hess: &mut DMatrix<f64>, first: usize, sums: &[f64]) {
+    let dim = hess.nrows();
+    let mut suffix = 0.0;
+    // entry (j, l) gets Σ_{k > max(j, l)} sums[k]: row / column i = max(j, l) in turn
+    for i in (0..sums.len().saturating_sub(1)).rev() {
+        suffix += sums[i + 1];
+        let (c, slice) = (first + i, hess.as_mut_slice());
+        for v in &mut slice[c * dim + first..c * dim + first + i + 1] {
+            *v += suffix;
+        }
+        for l in first..first + i {
+            slice[l * dim + c] += suffix;
+        }
+    }
+}
+
 /// `h` added to every entry (j, l) of `hess` with j, l in first..first + k.
 fn add_block(hess: &mut DMatrix<f64>, first: usize, k: usize, h: f64) {
     let dim = hess.nrows();
@@ -377,6 +396,12 @@ impl Nlp {
             r if r <= 6 * n + 2 => (r >= 4 * n + 5).then(|| r - 2),
             r => Some(r),
         }
+    }
+
+    /// The rows of the SC energy band in [`Nlp::ineqs`] (steps 1..=N, two each: their
+    /// coefficients are ∓T_s on p_0 … p_{k−1}).
+    pub fn sc_band_rows(&self) -> std::ops::Range<usize> {
+        1..2 * self.n + 1
     }
 
     /// Index in [`Nlp::ineqs`] of `I_ex ≥ I_ex,min` (optimised injection only; the last row).
@@ -595,7 +620,7 @@ impl Nlp {
         for (i, (ineq, g)) in self.ineqs.iter().zip(out.iter_mut()).enumerate() {
             *g = match ineq {
                 // the SC energy band of step k: the coefficients ∓T_s on p_0 … p_{k−1}
-                Ineq::Linear { a, b } if (1..=2 * self.n).contains(&i) => {
+                Ineq::Linear { a, b } if self.sc_band_rows().contains(&i) => {
                     a[0].1 * partial[a.len()] - b
                 }
                 Ineq::ScCurrent { k, i_lim, upper } => {
@@ -617,7 +642,9 @@ impl Nlp {
         }
     }
 
-    /// ∇g_i(y) into `row` (overwritten, length dim); adds `weight · ∇²g_i(y)` to `hess`.
+    /// ∇g_i(y) into `row` (overwritten, length dim); adds `weight · ∇²g_i(y)` to `hess` (the
+    /// tests' reference; the interior point adds the curvature of all rows at once).
+    #[cfg(test)]
     pub fn ineq_derivatives(
         &self,
         i: usize,
@@ -634,7 +661,7 @@ impl Nlp {
 
     /// `weight · ∇²g_i(y)` as a constant block (first index, size, value; see [`Curvature`]):
     /// an SC current row's; None for a linear row or a zero weight.
-    fn ineq_curvature(&self, i: usize, y: &[f64], weight: f64) -> Option<(usize, usize, f64)> {
+    pub fn ineq_curvature(&self, i: usize, y: &[f64], weight: f64) -> Option<(usize, usize, f64)> {
         match (&self.ineqs[i], weight != 0.0) {
             (Ineq::ScCurrent { k, i_lim, upper }, true) => {
                 let h = weight * self.sc_current_curvature(*k, *i_lim, *upper, y);
@@ -691,6 +718,19 @@ impl Nlp {
 mod tests {
     use super::*;
     use nalgebra::DVector;
+
+    #[test]
+    fn nested_blocks_add_up_as_blocks_one_by_one() {
+        let (dim, first) = (9, 2);
+        let sums = [0.0, 1.5, -2.0, 0.25, 4.0, 0.0, 3.0];
+        let mut nested = DMatrix::from_fn(dim, dim, |i, j| (i * dim + j) as f64);
+        let mut one_by_one = nested.clone();
+        add_nested_blocks(&mut nested, first, &sums);
+        for (k, &h) in sums.iter().enumerate() {
+            add_block(&mut one_by_one, first, k, h);
+        }
+        assert_eq!(nested, one_by_one);
+    }
 
     fn setup(prm: &MpcParams) -> (Nlp, Vec<f64>) {
         let d = StepData {

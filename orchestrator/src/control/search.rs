@@ -7,33 +7,41 @@ use std::cell::OnceCell;
 
 use super::active_set::{self, ActiveSet};
 use super::fallback;
+use super::ipm;
 use super::mpc::{RecentMemory, WarmMemory};
 use super::nlp::Nlp;
 use super::params::MpcParams;
-use super::problem::StepData;
+use super::problem::{self, StepData};
 use super::{Reject, SolvePath};
 
 /// KKT solves the active-set path spends on the previous step's set (with its repairs), and on
 /// it shifted one step, each; then on the structural guesses ([`ActiveSet::guesses`]) in all,
-/// before it hands over to our interior point (N ≤ 20) or Clarabel.
+/// before it hands over to our interior point (N ≤ 100) or Clarabel.
 const WARM_SOLVES: usize = 4;
 /// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
 /// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
-/// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs; at 6 the
-/// MPC+ 0.5 Hz median doubled (half the instances then reach the interior point). 10 once the
-/// interior point's iterates were polished early, 8 once each guess had its own share
-/// (`GUESS_SOLVES`; callgrind instructions per instance, `mpc_profile --cold`): the largest
-/// 4.26 / 4.62 / 4.70 M (12) → 3.39 / 3.98 / 4.04 M (10, shares 4/3/3) → 2.98 / 3.64 / 3.57 M
-/// (8), all 400 together +4 / +8 / +6 % for the last step (more instances reach the interior
-/// point), the medians the same: the worst case is what sizes a real-time controller.
-const COLD_SOLVES: usize = 8;
+/// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs. Then
+/// fewer as the interior point got faster and each guess had its own share (`GUESS_SOLVES`;
+/// callgrind instructions per instance, `mpc_profile --cold`): the largest 4.26 / 4.62 / 4.70 M
+/// (12) → 3.39 / 3.98 / 4.04 M (10, shares 4/3/3) → 2.98 / 3.64 / 3.57 M (8, 4/2/2) → 2.21 /
+/// 2.83 / 2.86 M (6, 3/2/1, the saturated guess 4; from 2.75 / 3.28 / 3.30 M at 8), all 400
+/// together +11 / +2 / +16 % for the last step (more instances reach the interior point), the
+/// medians the same or lower: the worst case is what sizes a real-time controller. Below 6 the
+/// MPC+ medians become interior-point solves (5 solves as 3/1/1: 0.43 → 1.82 M instructions).
+const COLD_SOLVES: usize = 6;
 /// Of these, each structural guess ([`ActiveSet::guesses`], in order) may spend at most so many
 /// with its repairs: a search that follows one guess's certificates deep rarely ends well, and
 /// the next guesses then had nothing left. On the bench's 400 cold instances per preset (N = 10)
 /// the interior point was needed on 77 / 193 / 130 with 10 solves shared (and no second guess),
 /// on 23 / 123 / 89 with 10 as 4/3/3 (3/3/2, 4/4/2, 4/4/1, 6/4: 26–34 / 124–148 / 88–135), on
-/// 27 / 154 / 110 with 8 as 4/2/2.
-const GUESS_SOLVES: [usize; 4] = [4, 2, 2, COLD_SOLVES];
+/// 27 / 154 / 110 with 8 as 4/2/2, on 41 / 174 / 153 with 6 as 3/2/1 (2/2/2: 89 / 274 / 274,
+/// the first guess's third solve certifies many).
+const GUESS_SOLVES: [usize; 4] = [3, 2, 1, COLD_SOLVES];
+/// The share of the saturated guess, tried first when the demand calls for one: its repairs
+/// wander on the states outside the SC band (the band then pins the SC energy at its start, and
+/// the certificates add one SC energy row after another). 4 of 6 against 6 of 6 (bench, N = 10):
+/// the largest instance 2.42 / 3.04 / 2.93 → 2.21 / 2.83 / 2.86 M instructions, 3 no better.
+const SATURATED_SOLVES: usize = 4;
 /// Distinct certified active sets kept (most recent first, with the demand they were certified
 /// at); when the previous step's set and its repairs fail, the `RECENT_TRIES` certified at the
 /// demands nearest this one are tried, once each. Along a drive cycle the optimum alternates
@@ -55,6 +63,10 @@ const POLISH_THRESHOLDS: [f64; 4] = [1e-2, 1.0, 1e-4, 1e-6];
 const MAX_REPAIRS: usize = 3;
 /// Repairs of a set read off an iterate before convergence ([`Polisher::early`]).
 const EARLY_REPAIRS: usize = 1;
+/// KKT solves the polish may spend, once every threshold's set failed, on the repairs the
+/// attempts left unexplored ([`Polisher::converged`]): a solve costs ≈ 0.1 M instructions at
+/// N = 10, Clarabel + its polish, the alternative, ≈ 5–10 M.
+const RESUMED_SOLVES: usize = 8;
 
 /// Where the cold guesses and the interior point start ([`cold_start`]).
 pub struct ColdStart {
@@ -216,18 +228,14 @@ impl SetMemory {
         }
         let mut guesses = ActiveSet::guesses(nlp, d.p_demand_kw).to_vec();
         guesses.splice(0..0, saturated());
-        // The saturated guess (if any) may spend the whole budget, the structural ones their
-        // share of what is left.
-        let caps = std::iter::repeat_n(COLD_SOLVES, guesses.len() - GUESS_SOLVES.len());
+        // Each guess may spend its share of what is left.
+        let caps = std::iter::repeat_n(SATURATED_SOLVES, guesses.len() - GUESS_SOLVES.len());
         let mut budget = COLD_SOLVES;
         let found = guesses
             .into_iter()
             .zip(caps.chain(GUESS_SOLVES))
             .find_map(|(guess, cap)| {
-                let before = search.solves;
-                let found = search.run(&mut vec![(guess, cold().y.clone())], budget.min(cap));
-                budget = budget.saturating_sub(search.solves - before);
-                found
+                search.run_sharing(&mut vec![(guess, cold().y.clone())], &mut budget, cap)
             });
         found.map(|(cert, set)| (cert, set, SolvePath::ColdActiveSet))
     }
@@ -237,7 +245,9 @@ impl SetMemory {
 /// SC powers follow from the pinned mismatches), no slack. And, for a demand the battery
 /// cannot serve alone, the first step at which the SC, covering the rest at constant power,
 /// would exceed its current limit (its limit in power falls with v_SC as it discharges), if
-/// that happens within the horizon.
+/// that happens within the horizon and the SC is not at its band's edge in that direction (the
+/// saturated guess's repairs then wandered, adding one SC energy row after another: the largest
+/// cold instance of the bench, N = 10, 1.65 / 2.08 / 2.17 → 1.50 / 2.02 / 2.07 M instructions).
 pub fn cold_start(params: &MpcParams, nlp: &Nlp, d: &StepData) -> ColdStart {
     let (l, ts) = (&params.limits, params.ts);
     let cos0 = (2.0 * std::f64::consts::PI * params.injection.f_hz() * d.t).cos();
@@ -250,12 +260,24 @@ pub fn cold_start(params: &MpcParams, nlp: &Nlp, d: &StepData) -> ColdStart {
     // SC power (kW) the rest of the demand needs, against its limit at each step's voltage.
     let p_sc = d.p_demand_kw - l.v_b * rule.i_b_applied / 1000.0;
     let mut e = l.c_sc * d.v_sc * d.v_sc / 2000.0;
-    let saturation = (0..nlp.n).find(|_| {
-        let v = (2000.0 * e.max(0.0) / l.c_sc).sqrt();
-        e -= ts * p_sc;
-        p_sc > l.i_sc_max * v / 1000.0 + params.epsilon_kw
-            || p_sc < l.i_sc_min * v / 1000.0 - params.epsilon_kw
-    });
+    // An SC at (or beyond) the band's edge in the demand's direction cannot serve it at all
+    // (the band, relaxed to its voltage, pins its energy there): no saturated guess.
+    let (v_lo, v_hi) = problem::sc_voltage_bounds(params, d.v_sc);
+    let blocked = if p_sc > 0.0 {
+        d.v_sc <= v_lo
+    } else {
+        d.v_sc >= v_hi
+    };
+    let saturation = if blocked {
+        None
+    } else {
+        (0..nlp.n).find(|_| {
+            let v = (2000.0 * e.max(0.0) / l.c_sc).sqrt();
+            e -= ts * p_sc;
+            p_sc > l.i_sc_max * v / 1000.0 + params.epsilon_kw
+                || p_sc < l.i_sc_min * v / 1000.0 - params.epsilon_kw
+        })
+    };
     ColdStart { y, saturation }
 }
 
@@ -299,6 +321,19 @@ impl<'a> Search<'a> {
             first_reason: None,
             ws: active_set::Workspace::default(),
         }
+    }
+
+    /// [`Search::run`] with at most `cap` of the solves left in `budget`, deducting those spent.
+    fn run_sharing(
+        &mut self,
+        stack: &mut Stack,
+        budget: &mut usize,
+        cap: usize,
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        let before = self.solves;
+        let found = self.run(stack, (*budget).min(cap));
+        *budget = budget.saturating_sub(self.solves - before);
+        found
     }
 
     /// Solve from the top of `stack` until a set certifies or `budget` solves are spent; what is
@@ -349,6 +384,9 @@ pub struct Polisher<'a> {
     search: Search<'a>,
     /// The set read off the previous iterate offered to [`Polisher::early`].
     last: Option<ActiveSet>,
+    /// What each attempt left unexplored (its repairs beyond its budget), oldest first: resumed
+    /// by [`Polisher::converged`] once every threshold's set has had its repairs.
+    unexplored: Vec<Stack>,
 }
 
 impl<'a> Polisher<'a> {
@@ -356,6 +394,17 @@ impl<'a> Polisher<'a> {
         Self {
             search: Search::new(nlp, kkt_solves),
             last: None,
+            unexplored: Vec::new(),
+        }
+    }
+
+    /// An iterate of our interior point ([`ipm::solve`]'s `accept`): polished as converged or
+    /// as early as it says.
+    pub fn offer(&mut self, it: &ipm::Iterate) -> Option<(active_set::Certified, ActiveSet)> {
+        if it.converged {
+            self.converged(it.y, it.slack, it.dual)
+        } else {
+            self.early(it.y, it.slack, it.dual)
         }
     }
 
@@ -373,8 +422,7 @@ impl<'a> Polisher<'a> {
         if !settled {
             return None;
         }
-        self.search
-            .run(&mut vec![(set, y.to_vec())], 1 + EARLY_REPAIRS)
+        self.attempt(set, y, 1 + EARLY_REPAIRS)
     }
 
     /// A converged point: the sets at decreasing thresholds in turn; the first certified wins.
@@ -384,11 +432,39 @@ impl<'a> Polisher<'a> {
         slack: &[f64],
         dual: &[f64],
     ) -> Option<(active_set::Certified, ActiveSet)> {
-        POLISH_THRESHOLDS.iter().find_map(|&tau| {
-            let set = self.read(y, slack, dual, tau);
+        let mismatch = self.mismatches(y);
+        let nlp = self.search.nlp;
+        let found = POLISH_THRESHOLDS.iter().find_map(|&tau| {
+            let set = ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau);
+            self.attempt(set, y, 1 + MAX_REPAIRS)
+        });
+        if found.is_some() {
+            return found;
+        }
+        // The repairs the attempts had no budget for: the same set can be reached from several
+        // thresholds' sets (and from an early attempt's) and is solved once, on the first path
+        // that reaches it, so a set a few repairs deep along a later path was cut off.
+        let mut budget = RESUMED_SOLVES;
+        let unexplored = std::mem::take(&mut self.unexplored);
+        unexplored.into_iter().find_map(|mut stack| {
             self.search
-                .run(&mut vec![(set, y.to_vec())], 1 + MAX_REPAIRS)
+                .run_sharing(&mut stack, &mut budget, RESUMED_SOLVES)
         })
+    }
+
+    /// Solve `set` from `y` with its repairs, at most `budget` solves; keep what is left.
+    fn attempt(
+        &mut self,
+        set: ActiveSet,
+        y: &[f64],
+        budget: usize,
+    ) -> Option<(active_set::Certified, ActiveSet)> {
+        let mut stack = vec![(set, y.to_vec())];
+        let found = self.search.run(&mut stack, budget);
+        if found.is_none() && !stack.is_empty() {
+            self.unexplored.push(stack);
+        }
+        found
     }
 
     /// Why the first set tried was rejected (if none was tried: singular).
@@ -397,9 +473,48 @@ impl<'a> Polisher<'a> {
     }
 
     fn read(&self, y: &[f64], slack: &[f64], dual: &[f64], tau: f64) -> ActiveSet {
-        // The mismatches give the sign of steps whose two mismatch rows are both inactive.
+        let mismatch = self.mismatches(y);
+        ActiveSet::from_complementarity(self.search.nlp.n, slack, dual, &mismatch, tau)
+    }
+
+    /// The mismatches give the sign of steps whose two mismatch rows are both inactive.
+    fn mismatches(&self, y: &[f64]) -> Vec<f64> {
         let nlp = self.search.nlp;
-        let mismatch: Vec<f64> = (0..nlp.n).map(|k| nlp.mismatch(y, k)).collect();
-        ActiveSet::from_complementarity(nlp.n, slack, dual, &mismatch, tau)
+        (0..nlp.n).map(|k| nlp.mismatch(y, k)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::params::Injection;
+
+    /// The one step of `hess reproduce` (arm `mpc-minus-0.2s`, t = 10 s, the first demand after
+    /// standstill) whose interior-point answer the polish could not certify, so it went on to
+    /// Clarabel: the certified set is 5 repairs deep along the path from the first threshold's
+    /// set, and an early attempt had already claimed a set on that path. Resuming what the
+    /// attempts left unexplored certifies it.
+    #[test]
+    fn the_polish_resumes_the_repairs_its_attempts_left_unexplored() {
+        let mut params = MpcParams::mpc_plus_0p5hz();
+        params.injection = Injection::None;
+        for r_s_hat in [0.064, 0.025] {
+            let d = StepData {
+                t: 10.0,
+                p_demand_kw: 0.27,
+                soc_b: 0.8,
+                v_sc: 562.5,
+                r_s_hat,
+            };
+            let nlp = Nlp::new(&params, &d);
+            let y0 = cold_start(&params, &nlp, &d).y;
+            let mut kkt_solves = 0;
+            let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
+            let solved = ipm::solve(&nlp, &y0, |it| polisher.offer(it));
+            drop(polisher);
+            let ((cert, set), _) = solved.unwrap_or_else(|e| panic!("R_s = {r_s_hat}: {e:?}"));
+            println!("R_s = {r_s_hat}: {kkt_solves} KKT solves, certified {set:?}");
+            assert!(cert.y.iter().all(|v| v.is_finite()));
+        }
     }
 }
