@@ -160,14 +160,25 @@ pub struct ProblemData {
     pub constant: f64,
 }
 
-/// Row cursor for the three blocks.
-struct Rows {
+/// Row cursor over the three blocks (equalities, nonnegative rows, cones) and the A, b it writes.
+struct Rows<'o> {
+    a: &'o mut Triplets,
+    b: &'o mut [f64],
     eq: usize,
     nn: usize,
     soc: usize,
 }
 
-impl Rows {
+impl<'o> Rows<'o> {
+    fn new(lay: &Layout, a: &'o mut Triplets, b: &'o mut [f64]) -> Self {
+        Self {
+            a,
+            b,
+            eq: 0,
+            nn: lay.n_eq,
+            soc: lay.n_eq + lay.n_nonneg,
+        }
+    }
     fn next_eq(&mut self) -> usize {
         self.eq += 1;
         self.eq - 1
@@ -180,231 +191,305 @@ impl Rows {
         self.soc += 1;
         self.soc - 1
     }
+    fn entry(&mut self, row: usize, col: usize, value: f64) {
+        self.a.push(row, col, value);
+    }
+    fn rhs(&mut self, row: usize, value: f64) {
+        self.b[row] = value;
+    }
+    /// Every block filled exactly to the layout's row counts.
+    fn finish(&self, lay: &Layout) {
+        debug_assert_eq!(self.eq, lay.n_eq);
+        debug_assert_eq!(self.nn, lay.n_eq + lay.n_nonneg);
+        debug_assert_eq!(self.soc, lay.rows());
+    }
 }
 
-/// Emit P, q, A, b for `d` into `out` (cleared first).
+/// Emit P, q, A, b for `d` into `out` (cleared first), piece by piece in FORMULATION.md's order;
+/// the triplet order, hence the pattern, depends only on the layout.
 pub fn assemble(lay: &Layout, prm: &MpcParams, d: &StepData, out: &mut ProblemData) {
-    let l = &prm.limits;
-    let n = lay.n;
-    let ts = prm.ts;
-    let vr = v_ref(prm);
-    // The SC states are normalised by the measured voltage v_0 (z = v²/v_0² − 1, w = v/v_0 − 1):
-    // they start at 0 and stay small over the horizon, which keeps the data well conditioned.
-    let v0 = d.v_sc;
-    let e0 = l.c_sc * v0 * v0 / 2000.0; // kJ
-    let c = cosines(prm, d.t);
-    let (c_max, c_min) = c
-        .iter()
-        .fold((f64::MIN, f64::MAX), |(hi, lo), &x| (hi.max(x), lo.min(x)));
-    let sum_c: f64 = c.iter().sum();
-    let sum_c2: f64 = c.iter().map(|x| x * x).sum();
-    // In fixed mode I_ex is data; in optimised mode the solver variable x_iex = I_ex / S_IEX.
-    let i_fixed = match prm.injection {
-        Injection::None | Injection::Optimised { .. } => 0.0,
-        Injection::Fixed { i_ex, .. } => i_ex,
-    };
-
+    let step = Step::new(lay, prm, d);
     out.p.clear();
     out.a.clear();
     out.q.clear();
     out.q.resize(lay.nvar, 0.0);
     out.b.clear();
     out.b.resize(lay.rows(), 0.0);
-    out.constant = 0.0;
-    let (pm, q) = (&mut out.p, &mut out.q);
+    out.constant = step.objective(&mut out.p, &mut out.q);
 
-    // ---- objective -------------------------------------------------------------------------
-    let rs = d.r_s_hat;
-    pm.push(lay.ib, lay.ib, 2.0 * rs * S_IB * S_IB * n as f64 / J_S);
-    if let (Some((ie, u)), Injection::Optimised { lambda2, .. }) = (lay.iex, &prm.injection) {
-        pm.push(lay.ib, ie, 2.0 * rs * S_IB * S_IEX * sum_c / J_S);
-        pm.push(ie, ie, 2.0 * rs * S_IEX * S_IEX * sum_c2 / J_S);
-        pm.push(u, u, 2.0 * n as f64 * lambda2 / (S_IEX * S_IEX * J_S));
-    } else {
-        q[lay.ib] = 2.0 * rs * S_IB * i_fixed * sum_c / J_S;
-        out.constant = rs * i_fixed * i_fixed * sum_c2 / J_S;
-    }
-    // SC loss at step 0: v_0 is data, so R_SC (1000 p_0 / v_0)² is a plain quadratic.
-    pm.push(
-        lay.p(0),
-        lay.p(0),
-        2.0 * l.r_sc * (1000.0 * S_P / d.v_sc).powi(2) / J_S,
-    );
-    for k in 1..n {
-        q[lay.l(k)] = 1000.0 / J_S;
-    }
-    // λ1 (v − v_ref)² = λ1 (v_0² z − 2 v_ref v_0 w + (v_0 − v_ref)²) at w = √(1+z) − 1.
-    for k in 1..=n {
-        q[lay.z(k)] = prm.lambda1 * v0 * v0 / (S_Z * J_S);
-        q[lay.w(k)] = -2.0 * prm.lambda1 * vr * v0 / (S_W * J_S);
-    }
-    out.constant += n as f64 * prm.lambda1 * (v0 - vr).powi(2) / J_S;
-    q[lay.s] = prm.slack_weight_per_kw * S_S / J_S;
+    let mut r = Rows::new(lay, &mut out.a, &mut out.b);
+    step.sc_energy(&mut r);
+    step.power_balance(&mut r);
+    step.sc_band(&mut r);
+    step.sc_current(&mut r);
+    step.battery_current(&mut r);
+    step.battery_soc(&mut r);
+    step.i_ex_box(&mut r);
+    step.voltage_cones(&mut r);
+    step.loss_cones(&mut r);
+    step.injection_cone(&mut r);
+    r.finish(lay);
+}
 
-    // ---- constraints -----------------------------------------------------------------------
-    let (a, b) = (&mut out.a, &mut out.b);
-    let mut r = Rows {
-        eq: 0,
-        nn: lay.n_eq,
-        soc: lay.n_eq + lay.n_nonneg,
-    };
+/// One step's data with what every piece derives from it.
+struct Step<'a> {
+    lay: &'a Layout,
+    prm: &'a MpcParams,
+    d: &'a StepData,
+    /// Cosines c_k of the injection, k = 0..N−1.
+    c: Vec<f64>,
+    /// I_ex (A) when it is data (fixed injection); 0 when it is a decision or absent.
+    i_fixed: f64,
+}
 
-    // SC energy update E_{k+1} = E_k − T_s p_k, in x_z = S_Z (E/E_ref − 1).
-    let g = ts * S_P * S_Z / e0;
-    for k in 0..n {
-        let row = r.next_eq();
-        a.push(row, lay.z(k + 1), 1.0);
-        a.push(row, lay.p(k), g);
-        if k > 0 {
-            a.push(row, lay.z(k), -1.0);
+impl<'a> Step<'a> {
+    fn new(lay: &'a Layout, prm: &'a MpcParams, d: &'a StepData) -> Self {
+        let i_fixed = match prm.injection {
+            Injection::None | Injection::Optimised { .. } => 0.0,
+            Injection::Fixed { i_ex, .. } => i_ex,
+        };
+        Self {
+            lay,
+            prm,
+            d,
+            c: cosines(prm, d.t),
+            i_fixed,
         }
     }
 
-    // Power balance |m_k| ≤ a_k with m_k = P_d − P_b,k − p_k (rows in units of S_A kW).
-    let kb = l.v_b / 1000.0 / S_A; // kW per A, per S_A
-    for (k, &ck) in c.iter().enumerate() {
-        let fixed = kb * i_fixed * ck;
-        for sign in [1.0, -1.0] {
-            // sign·m_k − a_k ≤ 0
-            let row = r.next_nn();
-            a.push(row, lay.ib, -sign * kb * S_IB);
-            if let Some((ie, _)) = lay.iex {
-                a.push(row, ie, -sign * kb * S_IEX * ck);
+    /// P and q of J / J_S; returns the constant part. The SC states are normalised by the
+    /// measured voltage v_0 (z = v²/v_0² − 1, w = v/v_0 − 1): they start at 0 and stay small
+    /// over the horizon, which keeps the data well conditioned.
+    fn objective(&self, pm: &mut Triplets, q: &mut [f64]) -> f64 {
+        let (lay, prm, d) = (self.lay, self.prm, self.d);
+        let n = lay.n;
+        let v0 = d.v_sc;
+        let vr = v_ref(prm);
+        let sum_c: f64 = self.c.iter().sum();
+        let sum_c2: f64 = self.c.iter().map(|x| x * x).sum();
+        let mut constant = 0.0;
+        let rs = d.r_s_hat;
+        pm.push(lay.ib, lay.ib, 2.0 * rs * S_IB * S_IB * n as f64 / J_S);
+        if let (Some((ie, u)), Injection::Optimised { lambda2, .. }) = (lay.iex, &prm.injection) {
+            pm.push(lay.ib, ie, 2.0 * rs * S_IB * S_IEX * sum_c / J_S);
+            pm.push(ie, ie, 2.0 * rs * S_IEX * S_IEX * sum_c2 / J_S);
+            pm.push(u, u, 2.0 * n as f64 * lambda2 / (S_IEX * S_IEX * J_S));
+        } else {
+            let i_fixed = self.i_fixed;
+            q[lay.ib] = 2.0 * rs * S_IB * i_fixed * sum_c / J_S;
+            constant = rs * i_fixed * i_fixed * sum_c2 / J_S;
+        }
+        // SC loss at step 0: v_0 is data, so R_SC (1000 p_0 / v_0)² is a plain quadratic.
+        pm.push(
+            lay.p(0),
+            lay.p(0),
+            2.0 * prm.limits.r_sc * (1000.0 * S_P / d.v_sc).powi(2) / J_S,
+        );
+        for k in 1..n {
+            q[lay.l(k)] = 1000.0 / J_S;
+        }
+        // λ1 (v − v_ref)² = λ1 (v_0² z − 2 v_ref v_0 w + (v_0 − v_ref)²) at w = √(1+z) − 1.
+        for k in 1..=n {
+            q[lay.z(k)] = prm.lambda1 * v0 * v0 / (S_Z * J_S);
+            q[lay.w(k)] = -2.0 * prm.lambda1 * vr * v0 / (S_W * J_S);
+        }
+        constant += n as f64 * prm.lambda1 * (v0 - vr).powi(2) / J_S;
+        q[lay.s] = prm.slack_weight_per_kw * S_S / J_S;
+        constant
+    }
+
+    /// SC energy update E_{k+1} = E_k − T_s p_k, in x_z = S_Z (E/E_ref − 1).
+    fn sc_energy(&self, r: &mut Rows) {
+        let (lay, v0) = (self.lay, self.d.v_sc);
+        let e0 = self.prm.limits.c_sc * v0 * v0 / 2000.0; // kJ
+        let g = self.prm.ts * S_P * S_Z / e0;
+        for k in 0..lay.n {
+            let row = r.next_eq();
+            r.entry(row, lay.z(k + 1), 1.0);
+            r.entry(row, lay.p(k), g);
+            if k > 0 {
+                r.entry(row, lay.z(k), -1.0);
             }
-            a.push(row, lay.p(k), -sign * S_P / S_A);
-            a.push(row, lay.a(k), -1.0);
-            b[row] = -sign * (d.p_demand_kw / S_A - fixed);
         }
     }
-    let row = r.next_nn();
-    for k in 0..n {
-        a.push(row, lay.a(k), 1.0);
-    }
-    a.push(row, lay.s, -S_S / S_A);
-    b[row] = prm.epsilon_kw / S_A;
-    let row = r.next_nn();
-    a.push(row, lay.s, -1.0);
 
-    // SC SoC band on the predicted states, as bounds on z.
-    let (v_lo, v_hi) = sc_voltage_bounds(prm, d.v_sc);
-    let z_of = |v: f64| S_Z * (v * v / (v0 * v0) - 1.0);
-    for k in 1..=n {
+    /// Power balance |m_k| ≤ a_k with m_k = P_d − P_b,k − p_k (rows in units of S_A kW), the
+    /// ε-budget Σ a_k ≤ ε + s and s ≥ 0.
+    fn power_balance(&self, r: &mut Rows) {
+        let lay = self.lay;
+        let kb = self.prm.limits.v_b / 1000.0 / S_A; // kW per A, per S_A
+        for (k, &ck) in self.c.iter().enumerate() {
+            let fixed = kb * self.i_fixed * ck;
+            for sign in [1.0, -1.0] {
+                // sign·m_k − a_k ≤ 0
+                let row = r.next_nn();
+                r.entry(row, lay.ib, -sign * kb * S_IB);
+                if let Some((ie, _)) = lay.iex {
+                    r.entry(row, ie, -sign * kb * S_IEX * ck);
+                }
+                r.entry(row, lay.p(k), -sign * S_P / S_A);
+                r.entry(row, lay.a(k), -1.0);
+                r.rhs(row, -sign * (self.d.p_demand_kw / S_A - fixed));
+            }
+        }
         let row = r.next_nn();
-        a.push(row, lay.z(k), 1.0);
-        b[row] = z_of(v_hi);
+        for k in 0..lay.n {
+            r.entry(row, lay.a(k), 1.0);
+        }
+        r.entry(row, lay.s, -S_S / S_A);
+        r.rhs(row, self.prm.epsilon_kw / S_A);
         let row = r.next_nn();
-        a.push(row, lay.z(k), -1.0);
-        b[row] = -z_of(v_lo);
+        r.entry(row, lay.s, -1.0);
     }
 
-    // SC current bounds: i_min v_k ≤ 1000 p_k ≤ i_max v_k; v_0 is data, v_k ≥ v_0 (1 + w_k).
-    let row = r.next_nn();
-    a.push(row, lay.p(0), 1.0);
-    b[row] = l.i_sc_max * d.v_sc / (1000.0 * S_P);
-    let row = r.next_nn();
-    a.push(row, lay.p(0), -1.0);
-    b[row] = -l.i_sc_min * d.v_sc / (1000.0 * S_P);
-    for k in 1..n {
-        let row = r.next_nn();
-        a.push(row, lay.p(k), 1.0);
-        a.push(row, lay.w(k), -l.i_sc_max * v0 / (1000.0 * S_P * S_W));
-        b[row] = l.i_sc_max * v0 / (1000.0 * S_P);
-        let row = r.next_nn();
-        a.push(row, lay.p(k), -1.0);
-        a.push(row, lay.w(k), l.i_sc_min * v0 / (1000.0 * S_P * S_W));
-        b[row] = -l.i_sc_min * v0 / (1000.0 * S_P);
+    /// SC SoC band on the predicted states, as bounds on z.
+    fn sc_band(&self, r: &mut Rows) {
+        let v0 = self.d.v_sc;
+        let (v_lo, v_hi) = sc_voltage_bounds(self.prm, v0);
+        let z_of = |v: f64| S_Z * (v * v / (v0 * v0) - 1.0);
+        for k in 1..=self.lay.n {
+            let row = r.next_nn();
+            r.entry(row, self.lay.z(k), 1.0);
+            r.rhs(row, z_of(v_hi));
+            let row = r.next_nn();
+            r.entry(row, self.lay.z(k), -1.0);
+            r.rhs(row, -z_of(v_lo));
+        }
     }
-    // Battery current i_b + I_ex c_k ∈ [i_b,min, i_b,max] ∀k ⇔ two rows at c_max, c_min (I_ex ≥ 0).
-    let row = r.next_nn();
-    a.push(row, lay.ib, 1.0);
-    if let Some((ie, _)) = lay.iex {
-        a.push(row, ie, S_IEX / S_IB * c_max);
-    }
-    b[row] = (l.i_b_max - i_fixed * c_max) / S_IB;
-    let row = r.next_nn();
-    a.push(row, lay.ib, -1.0);
-    if let Some((ie, _)) = lay.iex {
-        a.push(row, ie, -S_IEX / S_IB * c_min);
-    }
-    b[row] = -(l.i_b_min - i_fixed * c_min) / S_IB;
 
-    // Battery SoC over the horizon: T_s Σ_{j<k} (i_b + I_ex c_j) / (3600 Q_b) within the band.
-    // The margins are capped where the row is redundant anyway (|Σ_{j<k} i_j| ≤ k·max|i|), so
-    // b stays well scaled.
-    let (soc_lo, soc_hi) = soc_b_bounds(prm, d.soc_b);
-    let per = 3600.0 * l.q_b_ah / (ts * S_IB);
-    let cap = 2.0 * n as f64 * l.i_b_max.max(-l.i_b_min) / S_IB + 1.0;
-    let mut partial = 0.0;
-    for k in 1..=n {
-        partial += c[k - 1];
-        let fixed = i_fixed * partial / S_IB;
+    /// SC current bounds: i_min v_k ≤ 1000 p_k ≤ i_max v_k; v_0 is data, v_k ≥ v_0 (1 + w_k).
+    fn sc_current(&self, r: &mut Rows) {
+        let (lay, l, v0) = (self.lay, &self.prm.limits, self.d.v_sc);
         let row = r.next_nn();
-        a.push(row, lay.ib, k as f64);
+        r.entry(row, lay.p(0), 1.0);
+        r.rhs(row, l.i_sc_max * v0 / (1000.0 * S_P));
+        let row = r.next_nn();
+        r.entry(row, lay.p(0), -1.0);
+        r.rhs(row, -l.i_sc_min * v0 / (1000.0 * S_P));
+        for k in 1..lay.n {
+            let row = r.next_nn();
+            r.entry(row, lay.p(k), 1.0);
+            r.entry(row, lay.w(k), -l.i_sc_max * v0 / (1000.0 * S_P * S_W));
+            r.rhs(row, l.i_sc_max * v0 / (1000.0 * S_P));
+            let row = r.next_nn();
+            r.entry(row, lay.p(k), -1.0);
+            r.entry(row, lay.w(k), l.i_sc_min * v0 / (1000.0 * S_P * S_W));
+            r.rhs(row, -l.i_sc_min * v0 / (1000.0 * S_P));
+        }
+    }
+
+    /// Battery current i_b + I_ex c_k ∈ [i_b,min, i_b,max] ∀k ⇔ two rows at c_max, c_min
+    /// (I_ex ≥ 0).
+    fn battery_current(&self, r: &mut Rows) {
+        let (lay, l) = (self.lay, &self.prm.limits);
+        let (c_max, c_min) = self
+            .c
+            .iter()
+            .fold((f64::MIN, f64::MAX), |(hi, lo), &x| (hi.max(x), lo.min(x)));
+        let row = r.next_nn();
+        r.entry(row, lay.ib, 1.0);
         if let Some((ie, _)) = lay.iex {
-            a.push(row, ie, S_IEX / S_IB * partial);
+            r.entry(row, ie, S_IEX / S_IB * c_max);
         }
-        b[row] = ((d.soc_b - soc_lo) * per).min(cap) - fixed;
+        r.rhs(row, (l.i_b_max - self.i_fixed * c_max) / S_IB);
         let row = r.next_nn();
-        a.push(row, lay.ib, -(k as f64));
+        r.entry(row, lay.ib, -1.0);
         if let Some((ie, _)) = lay.iex {
-            a.push(row, ie, -S_IEX / S_IB * partial);
+            r.entry(row, ie, -S_IEX / S_IB * c_min);
         }
-        b[row] = ((soc_hi - d.soc_b) * per).min(cap) + fixed;
+        r.rhs(row, -(l.i_b_min - self.i_fixed * c_min) / S_IB);
     }
 
-    if let (
-        Some((ie, _)),
-        Injection::Optimised {
-            i_ex_min, i_ex_max, ..
-        },
-    ) = (lay.iex, &prm.injection)
-    {
-        let row = r.next_nn();
-        a.push(row, ie, 1.0);
-        b[row] = i_ex_max / S_IEX;
-        let row = r.next_nn();
-        a.push(row, ie, -1.0);
-        b[row] = -i_ex_min / S_IEX;
+    /// Battery SoC over the horizon: T_s Σ_{j<k} (i_b + I_ex c_j) / (3600 Q_b) within the band.
+    /// The margins are capped where the row is redundant anyway (|Σ_{j<k} i_j| ≤ k·max|i|), so
+    /// b stays well scaled.
+    fn battery_soc(&self, r: &mut Rows) {
+        let (lay, l, d) = (self.lay, &self.prm.limits, self.d);
+        let n = lay.n;
+        let (soc_lo, soc_hi) = soc_b_bounds(self.prm, d.soc_b);
+        let per = 3600.0 * l.q_b_ah / (self.prm.ts * S_IB);
+        let cap = 2.0 * n as f64 * l.i_b_max.max(-l.i_b_min) / S_IB + 1.0;
+        let mut partial = 0.0;
+        for k in 1..=n {
+            partial += self.c[k - 1];
+            let fixed = self.i_fixed * partial / S_IB;
+            let row = r.next_nn();
+            r.entry(row, lay.ib, k as f64);
+            if let Some((ie, _)) = lay.iex {
+                r.entry(row, ie, S_IEX / S_IB * partial);
+            }
+            r.rhs(row, ((d.soc_b - soc_lo) * per).min(cap) - fixed);
+            let row = r.next_nn();
+            r.entry(row, lay.ib, -(k as f64));
+            if let Some((ie, _)) = lay.iex {
+                r.entry(row, ie, -S_IEX / S_IB * partial);
+            }
+            r.rhs(row, ((soc_hi - d.soc_b) * per).min(cap) + fixed);
+        }
     }
 
-    // ---- second-order cones ----------------------------------------------------------------
-    // Voltage: (1 + w_k)² ≤ 1 + z_k  ⇔  ‖(1 + w, z/2)‖ ≤ 1 + z/2.
-    for k in 1..=n {
-        let r0 = r.next_soc();
-        a.push(r0, lay.z(k), -0.5 / S_Z);
-        b[r0] = 1.0;
-        let r1 = r.next_soc();
-        a.push(r1, lay.z(k), -0.5 / S_Z);
-        let r2 = r.next_soc();
-        a.push(r2, lay.w(k), -1.0 / S_W);
-        b[r2] = 1.0;
+    /// I_ex ∈ [I_ex,min, I_ex,max] when it is a decision.
+    fn i_ex_box(&self, r: &mut Rows) {
+        if let (
+            Some((ie, _)),
+            Injection::Optimised {
+                i_ex_min, i_ex_max, ..
+            },
+        ) = (self.lay.iex, &self.prm.injection)
+        {
+            let row = r.next_nn();
+            r.entry(row, ie, 1.0);
+            r.rhs(row, i_ex_max / S_IEX);
+            let row = r.next_nn();
+            r.entry(row, ie, -1.0);
+            r.rhs(row, -i_ex_min / S_IEX);
+        }
     }
-    // SC loss at k ≥ 1: ℓ_k (1 + z_k) ≥ β p_k² (ℓ in kW), a rotated cone.
-    let beta = l.r_sc * 1000.0 * S_P * S_P / (v0 * v0);
-    for k in 1..n {
-        let r0 = r.next_soc();
-        a.push(r0, lay.l(k), -0.5);
-        a.push(r0, lay.z(k), -0.5 / S_Z);
-        b[r0] = 0.5;
-        let r1 = r.next_soc();
-        a.push(r1, lay.l(k), -0.5);
-        a.push(r1, lay.z(k), 0.5 / S_Z);
-        b[r1] = -0.5;
-        let r2 = r.next_soc();
-        a.push(r2, lay.p(k), -beta.sqrt());
+
+    /// Voltage: (1 + w_k)² ≤ 1 + z_k  ⇔  ‖(1 + w, z/2)‖ ≤ 1 + z/2.
+    fn voltage_cones(&self, r: &mut Rows) {
+        let lay = self.lay;
+        for k in 1..=lay.n {
+            let r0 = r.next_soc();
+            r.entry(r0, lay.z(k), -0.5 / S_Z);
+            r.rhs(r0, 1.0);
+            let r1 = r.next_soc();
+            r.entry(r1, lay.z(k), -0.5 / S_Z);
+            let r2 = r.next_soc();
+            r.entry(r2, lay.w(k), -1.0 / S_W);
+            r.rhs(r2, 1.0);
+        }
     }
-    // λ2 / I_ex²: u · x_iex ≥ 1 and the cost carries u² (so u = 1/x_iex at the optimum).
-    if let Some((ie, u)) = lay.iex {
-        let r0 = r.next_soc();
-        a.push(r0, u, -0.5);
-        a.push(r0, ie, -0.5);
-        let r1 = r.next_soc();
-        a.push(r1, u, -0.5);
-        a.push(r1, ie, 0.5);
-        let r2 = r.next_soc();
-        b[r2] = 1.0;
+
+    /// SC loss at k ≥ 1: ℓ_k (1 + z_k) ≥ β p_k² (ℓ in kW), a rotated cone.
+    fn loss_cones(&self, r: &mut Rows) {
+        let (lay, v0) = (self.lay, self.d.v_sc);
+        let beta = self.prm.limits.r_sc * 1000.0 * S_P * S_P / (v0 * v0);
+        for k in 1..lay.n {
+            let r0 = r.next_soc();
+            r.entry(r0, lay.l(k), -0.5);
+            r.entry(r0, lay.z(k), -0.5 / S_Z);
+            r.rhs(r0, 0.5);
+            let r1 = r.next_soc();
+            r.entry(r1, lay.l(k), -0.5);
+            r.entry(r1, lay.z(k), 0.5 / S_Z);
+            r.rhs(r1, -0.5);
+            let r2 = r.next_soc();
+            r.entry(r2, lay.p(k), -beta.sqrt());
+        }
     }
-    debug_assert_eq!(r.eq, lay.n_eq);
-    debug_assert_eq!(r.nn, lay.n_eq + lay.n_nonneg);
-    debug_assert_eq!(r.soc, lay.rows());
+
+    /// λ2 / I_ex²: u · x_iex ≥ 1 and the cost carries u² (so u = 1/x_iex at the optimum).
+    fn injection_cone(&self, r: &mut Rows) {
+        if let Some((ie, u)) = self.lay.iex {
+            let r0 = r.next_soc();
+            r.entry(r0, u, -0.5);
+            r.entry(r0, ie, -0.5);
+            let r1 = r.next_soc();
+            r.entry(r1, u, -0.5);
+            r.entry(r1, ie, 0.5);
+            let r2 = r.next_soc();
+            r.rhs(r2, 1.0);
+        }
+    }
 }
