@@ -58,8 +58,11 @@ pub enum Repair {
     AddBalance,
     /// Release the balance (negative multiplier).
     DropBalance,
-    /// m_k changed sign: impose m_k = 0.
-    Pin(usize),
+    /// m_k changed sign on steps `first..=last` (a run): impose m_k = 0 on each. Near zero
+    /// demand the optimum meets the demand exactly from some step on, and an interior point's
+    /// signs often put that step a few too late: pinning one step per repair walked the run back
+    /// one solve at a time (the MPC− loop at N = 100 sent 3 of its 1089 steps on to Clarabel).
+    Pin(usize, usize),
     /// m_k = 0 is too tight: let it take this sign.
     Release(usize, i8),
 }
@@ -139,7 +142,7 @@ impl ActiveSet {
             Repair::Drop(i) => self.ineqs.retain(|&j| j != i),
             Repair::AddBalance => self.balance = true,
             Repair::DropBalance => self.balance = false,
-            Repair::Pin(k) => self.sigma[k] = 0,
+            Repair::Pin(first, last) => self.sigma[first..=last].fill(0),
             Repair::Release(k, s) => self.sigma[k] = s,
         }
     }
@@ -845,10 +848,13 @@ fn certify(
         return primal((!dropped).then_some(Repair::Add(worst.0)));
     }
     if set.balance {
-        for k in 0..nlp.n {
-            if f64::from(set.sigma[k]) * nlp.mismatch(y, k) < -TOL_PRIMAL {
-                return primal(Some(Repair::Pin(k)));
-            }
+        let wrong = |k: usize| f64::from(set.sigma[k]) * nlp.mismatch(y, k) < -TOL_PRIMAL;
+        if let Some(first) = (0..nlp.n).find(|&k| wrong(k)) {
+            let last = (first..nlp.n)
+                .take_while(|&k| wrong(k))
+                .last()
+                .unwrap_or(first);
+            return primal(Some(Repair::Pin(first, last)));
         }
     }
     let l1: f64 = (0..nlp.n).map(|k| nlp.mismatch(y, k).abs()).sum();

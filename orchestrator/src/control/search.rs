@@ -489,6 +489,51 @@ mod tests {
     use super::*;
     use crate::control::params::Injection;
 
+    /// The three steps of the loop at N = 100 (MPC−, Manhattan: t = 10, 92, 631 s, demands near
+    /// zero) whose interior-point answers the polish could not certify, so they went on to
+    /// Clarabel (8–13 ms each): the interior point's mismatch signs put the step from which the
+    /// demand is met exactly (m_k = 0) 5–8 steps too late, and pinning one wrong-signed step
+    /// per repair walked that back one solve at a time until the budget was gone. Pinning the
+    /// run of wrong-signed steps at once ([`Repair::Pin`]) certifies each.
+    #[test]
+    fn the_polish_pins_a_run_of_wrong_signed_steps_at_once() {
+        let mut params = MpcParams::mpc_minus();
+        params.horizon = 100;
+        for (t, p_demand_kw, soc_b, v_sc) in [
+            (10.0, 0.2685611299041711, 0.6, 562.5),
+            (
+                92.0,
+                -1.0730839904329992,
+                0.5984948527484782,
+                562.4719006401843,
+            ),
+            (
+                631.0,
+                -1.0730839904329992,
+                0.5896750569518706,
+                562.379948297547,
+            ),
+        ] {
+            let d = StepData {
+                t,
+                p_demand_kw,
+                soc_b,
+                v_sc,
+                r_s_hat: 0.064,
+            };
+            let nlp = Nlp::new(&params, &d);
+            let y0 = cold_start(&params, &nlp, &d).y;
+            let mut kkt_solves = 0;
+            let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
+            let solved = ipm::solve(&nlp, &y0, |it| polisher.offer(it));
+            drop(polisher);
+            let ((cert, set), _) = solved.unwrap_or_else(|e| panic!("t = {t} s: {e:?}"));
+            let exact = set.sigma.iter().filter(|&&s| s == 0).count();
+            println!("t = {t} s: {kkt_solves} KKT solves, m_k = 0 on {exact} of 100 steps");
+            assert!(cert.y.iter().all(|v| v.is_finite()));
+        }
+    }
+
     /// The one step of `hess reproduce` (arm `mpc-minus-0.2s`, t = 10 s, the first demand after
     /// standstill) whose interior-point answer the polish could not certify, so it went on to
     /// Clarabel: the certified set is 5 repairs deep along the path from the first threshold's
