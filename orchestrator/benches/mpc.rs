@@ -379,8 +379,35 @@ fn criterion_benches(c: &mut Criterion) {
     }
 }
 
+/// The machine's own interruptions in this run: a busy loop reading the clock for one second,
+/// the gaps between consecutive reads counted by size. On this project's shared 2-core VMs there
+/// are ≈ 100 gaps > 100 µs per second (steal time), worst 200–400 µs: a one-run maximum over
+/// hundreds of solves of ≈ 100 µs nearly always includes one, which is why the cold table also
+/// gives each instance's best of 3 runs.
+fn machine_noise() {
+    let start = std::time::Instant::now();
+    let mut last = start;
+    let (mut over, mut worst) = ([0usize; 3], 0.0f64);
+    while start.elapsed().as_secs_f64() < 1.0 {
+        let now = std::time::Instant::now();
+        let gap = (now - last).as_secs_f64() * 1e6;
+        last = now;
+        worst = worst.max(gap);
+        for (count, limit) in over.iter_mut().zip([50.0, 100.0, 200.0]) {
+            *count += usize::from(gap > limit);
+        }
+    }
+    println!(
+        "\nThis machine, now: a 1 s busy loop saw {} / {} / {} gaps > 50 / 100 / 200 µs between \
+         clock reads, the worst {worst:.0} µs (interruptions a solve's time includes)",
+        over[0], over[1], over[2]
+    );
+}
+
 fn main() {
+    machine_noise();
     sequence_report();
+    machine_noise();
     percentile_report();
     let mut c = Criterion::default().configure_from_args();
     criterion_benches(&mut c);
