@@ -14,12 +14,22 @@ use super::params::MpcParams;
 use super::problem::{self, StepData};
 use super::{Reject, SolvePath};
 
-/// KKT solves the active-set path spends on the previous step's set (with its repairs), and on
-/// it shifted one step, each; then on the structural guesses ([`ActiveSet::guesses`]) in all,
-/// before it hands over to our interior point (N ≤ 100) or Clarabel.
-const WARM_SOLVES: usize = 4;
-/// 12, not 24, since our interior point replaced Clarabel behind the guesses (`benches/mpc.rs`,
-/// 400 cold instances per preset at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
+/// KKT solves the active-set path spends on the previous step's set with its repairs. 8, not 4:
+/// in a real closed loop (the `hess reproduce` arms' recorded inputs replayed,
+/// `examples/mpc_replay.rs`) the optimum often moved one or two releases further than 4 solves
+/// reach (in regeneration a run of short steps mid-horizon grows by one release per solve), and
+/// the step then paid the cold guesses and our interior point (13–18 solves, ≈ 200 µs). Steps
+/// with 10 or more KKT solves in the MPC+ 0.05 Hz / MPC+ 0.5 Hz / MPC− arms: 13 / 9 / 5 → 1 / 4 /
+/// 0; interior-point steps in the bench's loop (Manhattan), N = 10: 3 / 10 / 1 → 0 / 5 / 0, N =
+/// 100: 125 / 52 / 232 → 81 / 14 / 77. 6 did as well at N = 10 and less at N ≥ 20; 12 no better.
+const WARM_SOLVES: usize = 8;
+/// KKT solves on the previous step's set shifted one step in time, with its repairs (6: the same
+/// steps certified, more solves spent).
+const SHIFTED_SOLVES: usize = 4;
+/// Then the structural guesses ([`ActiveSet::guesses`]) with their repairs, in all, before the
+/// path hands over to our interior point (N ≤ 100) or Clarabel: 12, not 24, since our interior
+/// point replaced Clarabel behind the guesses (`benches/mpc.rs`, 400 cold instances per preset
+/// at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
 /// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs. Then
 /// fewer as the interior point got faster and each guess had its own share (`GUESS_SOLVES`;
 /// callgrind instructions per instance, `mpc_profile --cold`): the largest 4.26 / 4.62 / 4.70 M
@@ -218,7 +228,7 @@ impl SetMemory {
                         .take(RECENT_TRIES)
                         .find_map(|(set, _)| search.run(&mut start(set), 1))
                 })
-                .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), WARM_SOLVES));
+                .or_else(|| search.run(&mut start(&warm.set.shifted(nlp)), SHIFTED_SOLVES));
             if let Some((cert, set)) = found {
                 return Some((cert, set, SolvePath::WarmActiveSet));
             }
