@@ -1,7 +1,8 @@
 //! Solve time of MPC− and MPC+ at N = 10, 20, 50, 100: the active-set path (previous step's set,
 //! else the structural guess, Clarabel + polish only when neither certifies) against the old path
 //! (Clarabel + polish on every step, `warm_active_set = false`), interleaved on the same problems
-//! in the same run, and the ratio against IPOPT (tools/mpc_nlp_check.py) on the N = 10 problems.
+//! in the same run, and the ratio against IPOPT (tools/mpc_nlp_check.py) on the same problems
+//! (100 of each table's at N ≤ 20, 30 at N ≥ 50).
 //!
 //! `cargo bench -p orchestrator --bench mpc` (set `HESS_PYTHON` for the IPOPT ratio;
 //! `-- --test` runs the criterion part once). Two percentile tables (median / p99 / max of the
@@ -188,7 +189,7 @@ fn old_path(p: &MpcParams) -> Mpc {
 /// Runs of the new path per cold instance for its best-of time.
 const BEST_OF: usize = 3;
 
-/// Cold solves (memory reset before each): new path vs old path; IPOPT ratio at N = 10.
+/// Cold solves (memory reset before each): new path vs old path; the IPOPT ratio.
 fn percentile_report() {
     Pair::header(
         "Cold solves (random instances, a quarter outside the bands; memory reset before each): \
@@ -227,11 +228,21 @@ fn percentile_report() {
             percentile(&best, 0.99),
             percentile(&best, 1.0)
         );
-        if p.horizon == 10 {
-            ipopt_ratio(&name, &p, &cases[..100], "the new path", median);
-        }
+        ipopt_ratio(
+            &name,
+            &p,
+            &cases[..ipopt_problems(&p)],
+            "the new path",
+            median,
+        );
     }
     println!();
+}
+
+/// How many of a table's problems IPOPT solves for its ratio: fewer at long horizons, where
+/// building and solving one costs IPOPT (CasADi) tens of milliseconds.
+fn ipopt_problems(p: &MpcParams) -> usize {
+    if p.horizon >= 50 { 30 } else { 100 }
 }
 
 /// Run the NLP check on the same problems and print IPOPT's median time and the ratio.
@@ -357,10 +368,9 @@ fn sequence_report() {
             state.apply(&p, &inp, &a);
         }
         let median = pair.row(&name);
-        if p.horizon == 10 {
-            let sample: Vec<ControllerInput> = seen.iter().step_by(steps / 100).copied().collect();
-            ipopt_ratio(&name, &p, &sample, "the new path", median);
-        }
+        let every = (steps / ipopt_problems(&p)).max(1);
+        let sample: Vec<ControllerInput> = seen.iter().step_by(every).copied().collect();
+        ipopt_ratio(&name, &p, &sample, "the new path", median);
     }
     println!();
 }
