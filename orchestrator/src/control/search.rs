@@ -499,6 +499,24 @@ mod tests {
     use super::*;
     use crate::control::params::Injection;
 
+    /// Our interior point from the cold start, its iterates polished as in `Mpc::solve`: the
+    /// certified point and set, and the KKT solves spent.
+    fn interior_point_polished(
+        params: &MpcParams,
+        d: &StepData,
+    ) -> (
+        Result<(active_set::Certified, ActiveSet), ipm::Failure>,
+        u32,
+    ) {
+        let nlp = Nlp::new(params, d);
+        let y0 = cold_start(params, &nlp, d).y;
+        let mut kkt_solves = 0;
+        let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
+        let solved = ipm::solve(&nlp, &y0, |it| polisher.offer(it)).map(|(found, _)| found);
+        drop(polisher);
+        (solved, kkt_solves)
+    }
+
     /// The three steps of the loop at N = 100 (MPC−, Manhattan: t = 10, 92, 631 s, demands near
     /// zero) whose interior-point answers the polish could not certify, so they went on to
     /// Clarabel (8–13 ms each): the interior point's mismatch signs put the step from which the
@@ -531,13 +549,8 @@ mod tests {
                 v_sc,
                 r_s_hat: 0.064,
             };
-            let nlp = Nlp::new(&params, &d);
-            let y0 = cold_start(&params, &nlp, &d).y;
-            let mut kkt_solves = 0;
-            let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
-            let solved = ipm::solve(&nlp, &y0, |it| polisher.offer(it));
-            drop(polisher);
-            let ((cert, set), _) = solved.unwrap_or_else(|e| panic!("t = {t} s: {e:?}"));
+            let (solved, kkt_solves) = interior_point_polished(&params, &d);
+            let (cert, set) = solved.unwrap_or_else(|e| panic!("t = {t} s: {e:?}"));
             let exact = set.sigma.iter().filter(|&&s| s == 0).count();
             println!("t = {t} s: {kkt_solves} KKT solves, m_k = 0 on {exact} of 100 steps");
             assert!(cert.y.iter().all(|v| v.is_finite()));
@@ -561,13 +574,8 @@ mod tests {
                 v_sc: 562.5,
                 r_s_hat,
             };
-            let nlp = Nlp::new(&params, &d);
-            let y0 = cold_start(&params, &nlp, &d).y;
-            let mut kkt_solves = 0;
-            let mut polisher = Polisher::new(&nlp, &mut kkt_solves);
-            let solved = ipm::solve(&nlp, &y0, |it| polisher.offer(it));
-            drop(polisher);
-            let ((cert, set), _) = solved.unwrap_or_else(|e| panic!("R_s = {r_s_hat}: {e:?}"));
+            let (solved, kkt_solves) = interior_point_polished(&params, &d);
+            let (cert, set) = solved.unwrap_or_else(|e| panic!("R_s = {r_s_hat}: {e:?}"));
             println!("R_s = {r_s_hat}: {kkt_solves} KKT solves, certified {set:?}");
             assert!(cert.y.iter().all(|v| v.is_finite()));
         }
