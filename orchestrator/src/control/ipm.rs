@@ -15,7 +15,7 @@
 //! every [`Nlp::ineqs`] row.
 
 use super::dense::{cholesky, cholesky_solve};
-use super::nlp::{Curvature, Ineq, Nlp, add_nested_blocks};
+use super::nlp::{Curvature, Ineq, Nlp};
 
 /// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
 /// (N = 10) it takes 12–25.
@@ -282,8 +282,6 @@ struct Eval {
     hess: nalgebra::DMatrix<f64>,
     /// The Hessian operator's storage (`hess` is filled from it).
     curv: Curvature,
-    /// Per prefix length k, the SC current rows' weighted curvature (scratch of `evaluate`).
-    curv_sums: Vec<f64>,
 }
 
 impl Eval {
@@ -295,7 +293,6 @@ impl Eval {
             grad: vec![0.0; nlp.dim + nlp.n],
             hess: nalgebra::DMatrix::zeros(nlp.dim, nlp.dim),
             curv: Curvature::default(),
-            curv_sums: Vec::new(),
         }
     }
 }
@@ -314,7 +311,7 @@ fn evaluate(
     let (n, dim) = (nlp.n, nlp.dim);
     let y = &x[..dim];
     ev.grad.fill(0.0);
-    nlp.cost_derivatives_with(y, &mut ev.grad[..dim], &mut ev.hess, &mut ev.curv);
+    nlp.cost_curvature(y, &mut ev.grad[..dim], &mut ev.curv);
     for k in 0..n {
         let m = nlp.mismatch(y, k);
         for (side, sign) in [(0, 1.0), (1, -1.0)] {
@@ -348,19 +345,14 @@ fn evaluate(
         vals[1..].fill(1.0);
     }
     nlp.ineq_values(y, &mut ev.g[b + 1..]);
-    ev.curv_sums.clear();
-    ev.curv_sums.resize(n + 1, 0.0);
     for (i, ineq) in nlp.ineqs.iter().enumerate() {
         let r = b + 1 + i;
         if !first && matches!(ineq, Ineq::Linear { .. }) {
             continue;
         }
         nlp.ineq_gradient(i, y, row);
-        // The active rows' curvature enters the Lagrangian's Hessian with their multiplier: a
-        // constant on p_0 … p_{k−1} (SC current rows), summed per k and added at once.
-        if let Some((_, k, h)) = nlp.ineq_curvature(i, y, z[r]) {
-            ev.curv_sums[k] += h;
-        }
+        // The active rows' curvature enters the Lagrangian's Hessian with their multiplier.
+        ev.curv.add_row(nlp, i, y, z[r]);
         for idx in pat.range(r) {
             ev.jac.vals[idx] = row[pat.col[idx]];
         }
@@ -373,7 +365,7 @@ fn evaluate(
             }
         }
     }
-    add_nested_blocks(&mut ev.hess, nlp.p0, &ev.curv_sums);
+    ev.curv.dense_into(&mut ev.hess);
 }
 
 /// Mehrotra's starting point from the first affine step: the slacks and duals it asks for
@@ -752,11 +744,12 @@ mod tests {
     use crate::control::search::{Polisher, cold_start};
 
     /// The rows' gradients as [`Pattern`] stores them are the NLP's; the condensed Newton system
-    /// solves the full one, (Δy, Δa), against a dense LU of the full matrix (order dim + N, the y block regularised as the condensed one), seeded: with the
-    /// weights within 10^±2 the solutions agree; spread over 10^±10 as at the end of a solve,
-    /// the backward error stays small (at this seed at most 7e-12, the dense LU's 1e-16; the
-    /// interior point needs directions, not exact solves, and took the same iterations on the
-    /// bench's 1200 cold instances as with the full system).
+    /// solves the full one, (Δy, Δa), against a dense LU of the full matrix (order dim + N, the y
+    /// block regularised as the condensed one), seeded: with the weights within 10^±2 the solutions
+    /// agree; spread over 10^±10 as at the end of a solve, the backward error stays small (at this
+    /// seed at most 7e-12, the dense LU's 1e-16; the interior point needs directions, not exact
+    /// solves, and took the same iterations on the bench's 1200 cold instances as with the full
+    /// system).
     #[test]
     fn the_condensed_newton_system_solves_the_full_one() {
         let seed = 0x5EED_u64;

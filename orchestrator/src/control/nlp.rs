@@ -121,6 +121,8 @@ pub struct Curvature {
     /// Constant blocks (first index, size k, value h): h on every entry (j, l) with j, l in
     /// first..first + k (the SC current rows' λ ∇²g, p_0 .. p_{k−1}).
     blocks: Vec<(usize, usize, f64)>,
+    /// Scratch of [`Curvature::dense_into`]: the blocks' values summed per size.
+    block_sums: Vec<f64>,
 }
 
 impl Curvature {
@@ -166,7 +168,7 @@ impl Curvature {
 
     /// The dense matrix (overwritten; size dim × dim), entry by entry from the same pieces
     /// (the interior point factorises it; [`Curvature::apply`] is checked against it).
-    pub fn dense_into(&self, hess: &mut DMatrix<f64>) {
+    pub fn dense_into(&mut self, hess: &mut DMatrix<f64>) {
         let (dim, n, p0) = (self.dim, self.n, self.p0);
         let h = hess.as_mut_slice();
         h.fill(0.0);
@@ -190,21 +192,22 @@ impl Curvature {
                 h[(p0 + j) * dim + p0 + l] += self.cross[l];
             }
         }
-        self.add_blocks_into(hess);
-    }
-
-    /// Add the constant blocks alone to a dense matrix.
-    fn add_blocks_into(&self, hess: &mut DMatrix<f64>) {
+        // The blocks all start at p_0 (the SC current rows'): nested from that corner, summed
+        // per size and added in O(N²) (block by block it was O(N³): at N = 100 the SC current
+        // rows' curvature was most of an interior-point iteration).
+        self.block_sums.clear();
+        self.block_sums.resize(n + 1, 0.0);
         for &(first, k, h) in &self.blocks {
-            add_block(hess, first, k, h);
+            debug_assert_eq!(first, p0);
+            self.block_sums[k] += h;
         }
+        add_nested_blocks(hess, p0, &self.block_sums);
     }
 }
 
 /// `Σ_k sums[k]` added to every entry (j, l) of `hess` with j, l in first..first + k: nested
-/// blocks from one corner, in O(N²) by suffix sums (block by block it is O(N³): at N = 100 the SC
-/// current rows' curvature was most of an interior-point iteration).
-pub fn add_nested_blocks(hess: &mut DMatrix<f64>, first: usize, sums: &[f64]) {
+/// blocks from one corner, in O(N²) by suffix sums.
+fn add_nested_blocks(hess: &mut DMatrix<f64>, first: usize, sums: &[f64]) {
     let dim = hess.nrows();
     let mut suffix = 0.0;
     // entry (j, l) gets Σ_{k > max(j, l)} sums[k]: row / column i = max(j, l) in turn
@@ -220,7 +223,9 @@ pub fn add_nested_blocks(hess: &mut DMatrix<f64>, first: usize, sums: &[f64]) {
     }
 }
 
-/// `h` added to every entry (j, l) of `hess` with j, l in first..first + k.
+/// `h` added to every entry (j, l) of `hess` with j, l in first..first + k (the tests'
+/// reference).
+#[cfg(test)]
 fn add_block(hess: &mut DMatrix<f64>, first: usize, k: usize, h: f64) {
     let dim = hess.nrows();
     for l in first..first + k {
@@ -487,19 +492,7 @@ impl Nlp {
     #[cfg(test)]
     pub fn cost_derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut DMatrix<f64>) {
         let mut curv = Curvature::default();
-        self.cost_derivatives_with(y, grad, hess, &mut curv);
-    }
-
-    /// [`Nlp::cost_derivatives`] with the operator's storage kept by the caller (the interior
-    /// point, once per iteration).
-    pub fn cost_derivatives_with(
-        &self,
-        y: &[f64],
-        grad: &mut [f64],
-        hess: &mut DMatrix<f64>,
-        curv: &mut Curvature,
-    ) {
-        self.derivatives(y, grad, Some(curv));
+        self.derivatives(y, grad, Some(&mut curv));
         curv.dense_into(hess);
     }
 
@@ -661,7 +654,7 @@ impl Nlp {
 
     /// `weight · ∇²g_i(y)` as a constant block (first index, size, value; see [`Curvature`]):
     /// an SC current row's; None for a linear row or a zero weight.
-    pub fn ineq_curvature(&self, i: usize, y: &[f64], weight: f64) -> Option<(usize, usize, f64)> {
+    fn ineq_curvature(&self, i: usize, y: &[f64], weight: f64) -> Option<(usize, usize, f64)> {
         match (&self.ineqs[i], weight != 0.0) {
             (Ineq::ScCurrent { k, i_lim, upper }, true) => {
                 let h = weight * self.sc_current_curvature(*k, *i_lim, *upper, y);

@@ -26,18 +26,18 @@ const WARM_SOLVES: usize = 8;
 /// KKT solves on the previous step's set shifted one step in time, with its repairs (6: the same
 /// steps certified, more solves spent).
 const SHIFTED_SOLVES: usize = 4;
-/// Then the structural guesses ([`ActiveSet::guesses`]) with their repairs, in all, before the
-/// path hands over to our interior point (N ≤ 100) or Clarabel: 12, not 24, since our interior
-/// point replaced Clarabel behind the guesses (`benches/mpc.rs`, 400 cold instances per preset
-/// at N = 10, one run each): median 19 / 89 / 46 µs → 20 / 95 /
-/// 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99 579 / 681 / 854 → 345 / 494 / 591 µs. Then
-/// fewer as the interior point got faster and each guess had its own share (`GUESS_SOLVES`;
-/// callgrind instructions per instance, `mpc_profile --cold`): the largest 4.26 / 4.62 / 4.70 M
-/// (12) → 3.39 / 3.98 / 4.04 M (10, shares 4/3/3) → 2.98 / 3.64 / 3.57 M (8, 4/2/2) → 2.21 /
-/// 2.83 / 2.86 M (6, 3/2/1, the saturated guess 4; from 2.75 / 3.28 / 3.30 M at 8), all 400
-/// together +11 / +2 / +16 % for the last step (more instances reach the interior point), the
-/// medians the same or lower: the worst case is what sizes a real-time controller. Below 6 the
-/// MPC+ medians become interior-point solves (5 solves as 3/1/1: 0.43 → 1.82 M instructions).
+/// Then the structural guesses ([`ActiveSet::guesses`]) with their repairs, in all, before the path
+/// hands over to our interior point (N ≤ 100) or Clarabel: 12, not 24, since our interior point
+/// replaced Clarabel behind the guesses (`benches/mpc.rs`, 400 cold instances per preset at N = 10,
+/// one run each): median 19 / 89 / 46 µs → 20 / 95 / 44 µs (MPC− / MPC+ 0.5 Hz / MPC+ 0.05 Hz), p99
+/// 579 / 681 / 854 → 345 / 494 / 591 µs. Then fewer as the interior point got faster and each guess
+/// had its own share (`GUESS_SOLVES`; callgrind instructions per instance, `mpc_profile --cold`):
+/// the largest 4.26 / 4.62 / 4.70 M (12) → 3.39 / 3.98 / 4.04 M (10, shares 4/3/3) → 2.98 / 3.64 /
+/// 3.57 M (8, 4/2/2) → 2.21 / 2.83 / 2.86 M (6, 3/2/1, the saturated guess 4; from 2.75 / 3.28 /
+/// 3.30 M at 8), all 400 together +11 / +2 / +16 % for the last step (more instances reach the
+/// interior point), the medians the same or lower: the worst case is what sizes a real-time
+/// controller. Below 6 the MPC+ medians become interior-point solves (5 solves as 3/1/1: 0.43 →
+/// 1.82 M instructions).
 const COLD_SOLVES: usize = 6;
 /// Of these, each structural guess ([`ActiveSet::guesses`], in order) may spend at most so many
 /// with its repairs: a search that follows one guess's certificates deep rarely ends well, and
