@@ -391,7 +391,7 @@ fn criterion_benches(c: &mut Criterion) {
 
 /// The machine's own interruptions in this run: a busy loop reading the clock for one second,
 /// the gaps between consecutive reads counted by size. On this project's shared 2-core VMs there
-/// are ≈ 100 gaps > 100 µs per second (steal time), worst 200–400 µs: a one-run maximum over
+/// are 50–100 gaps > 100 µs per second (steal time), the worst 200–600 µs: a one-run maximum over
 /// hundreds of solves of ≈ 100 µs nearly always includes one, which is why the cold table also
 /// gives each instance's best of 3 runs.
 fn machine_noise() {

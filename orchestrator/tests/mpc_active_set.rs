@@ -1,10 +1,10 @@
 //! The active-set path (previous step's set, else the structural guesses, then our interior
 //! point + polish, Clarabel only when none certifies) returns the same optimum as Clarabel +
 //! polish on every step (`warm_active_set = false`, `interior_point = false`), and so does our
-//! interior point alone: on random instances in and out of the bands, cold (memory reset)
-//! and along a drive cycle, for every preset and N = 10 and 20 (the cold guesses run up to
-//! N = 20), cold also at N = 50 and 100 (our interior point alone). Both answers are certified by the KKT check, so they are the same point up to the
-//! certificate's tolerances; 1e-6 A is asserted. Never a time.
+//! interior point alone: on random instances in and out of the bands, cold (memory reset) and along
+//! a drive cycle, for every preset and N = 10 and 20 (the cold guesses run up to N = 20), cold also
+//! at N = 50 and 100 (our interior point alone). Both answers are certified by the KKT check, so
+//! they are the same point up to the certificate's tolerances; 1e-6 A is asserted. Never a time.
 
 #[path = "../../tests/src/seed.rs"]
 mod seed;
