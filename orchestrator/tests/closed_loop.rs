@@ -547,3 +547,59 @@ fn the_sequential_estimator_reaches_its_accuracy_bounds() {
     assert!(soc_rms < 1.0, "SoC RMS {soc_rms} %");
     assert!(soc_final.abs() < 0.5, "SoC final {soc_final} %");
 }
+
+/// The identification study: every (recording, estimator, tuning) of the preset in
+/// `summary.json` with the keys, the bound of each window, and the replay of the SIC
+/// arm's own estimator equal to the closed loop's estimates (the sequential estimator sees only
+/// the measurements, so replaying it is exact).
+#[test]
+fn the_identification_study_is_in_the_summary_and_the_report() {
+    let r = run();
+    let out = r.out.path();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let entries = json["identification_study"].as_array().unwrap();
+    // 2 recordings × 3 estimators × {as described, tuned}: the paper preset has every section.
+    assert_eq!(entries.len(), 12, "{entries:?}");
+    for e in entries {
+        assert!(["baseline", "sic"].contains(&e["data"].as_str().unwrap()));
+        assert!(
+            e["tuned"].is_boolean() && e["n_seeds"].as_u64() == Some(1),
+            "{e}"
+        );
+        for k in [
+            "rs_rms_mohm",
+            "rt_rms_mohm",
+            "tau_rms_s",
+            "soc_rms_percent",
+            "soc_final_error_percent",
+            "q_final_error_ah",
+        ] {
+            assert!(e[k]["mean"].as_f64().unwrap().is_finite(), "{k}: {e}");
+            assert!(e[k].get("ci95").is_some(), "{k}: {e}");
+        }
+    }
+    let sic = entries
+        .iter()
+        .find(|e| e["data"] == "sic" && e["estimator"] == "sequential" && e["tuned"] == true)
+        .unwrap();
+    let closed_loop = r.summary.sic.rs_rms_mohm.unwrap();
+    assert_eq!(sic["rs_rms_mohm"]["mean"].as_f64().unwrap(), closed_loop);
+    let bounds = json["information_bound"].as_array().unwrap();
+    assert_eq!(bounds.len(), 6);
+    for b in bounds {
+        let rs = b["from_start"]["rs_mohm"].as_f64().unwrap();
+        assert!(rs > 0.0 && rs < 1.0, "a bound of a fraction of a mΩ: {b}");
+    }
+    let best = &json["identification_headline"];
+    assert!(best["estimator"].is_string(), "{best}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for heading in [
+        "## What the injection buys, and what the estimator buys",
+        "### What the injection buys (per estimator)",
+        "### The information bound",
+        "strongest MPC− estimator",
+    ] {
+        assert!(report.contains(heading), "{heading}");
+    }
+}

@@ -9,7 +9,7 @@ use orchestrator::estimation::{Estimator, MultiScaleEkf};
 use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
 use orchestrator::runner::experiment::arm_specs;
 use orchestrator::runner::run_arm;
-use orchestrator::tune::{Target, Trace, record, score, to_toml, tune};
+use orchestrator::tune::{Target, record, score, to_toml, trace_of_arm, tune};
 
 fn tuning_config() -> RunConfig {
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
@@ -30,7 +30,7 @@ fn replaying_the_baseline_arm_gives_its_estimates_bit_for_bit() {
     let spec = specs.iter().find(|s| s.name == "baseline").unwrap();
     let r = run_arm(spec, |_| {});
     assert!(r.error.is_none(), "{:?}", r.error);
-    let trace = Trace::from_arm(
+    let trace = trace_of_arm(
         cfg.plant.seed,
         spec.estimator_config.sequencer.switching,
         &r,
@@ -48,8 +48,12 @@ fn replaying_the_baseline_arm_gives_its_estimates_bit_for_bit() {
 #[test]
 fn tuning_is_deterministic_and_never_worse_than_the_start() {
     let cfg = tuning_config();
-    for target in [Target::MultiScale, Target::Sequential] {
-        let traces = record(&cfg, target, &[101, 102]).unwrap();
+    let joint = Target {
+        method: orchestrator::estimation::Method::Joint,
+        recording: orchestrator::tune::Recording::Sic,
+    };
+    for target in [Target::MULTI_SCALE, Target::SEQUENTIAL, joint] {
+        let traces = record(&cfg, target.recording, &[101, 102]).unwrap();
         let a = tune(target, &cfg.estimator, &traces, 40);
         let b = tune(target, &cfg.estimator, &traces, 40);
         println!(

@@ -1,7 +1,8 @@
 //! `hess run --timing fmu` and `HessSystem.ssp` (under the SSP master of `hess simulate`, which
 //! matches fmpy's bit for bit, `ssp_fmpy.rs`) agree sample for sample: the SIC arm of the paper
 //! preset over 1200 s (across the switch from MPC+ 0.5 Hz to MPC+ 0.05 Hz at 1089 s), with the
-//! plant at its defaults as in the system.
+//! plant at its defaults as in the system and the controller at its defaults, which are the
+//! tuned SIC arm `hess reproduce` scores (so the system runs what the report reports).
 
 use orchestrator::fmi::ssp::{SspResult, Value, simulate_ssp};
 use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
@@ -32,9 +33,8 @@ fn hess_run_with_fmu_timing_agrees_with_the_system_sample_for_sample() {
     let system = simulate_ssp(&e2e::system_ssp(), 0.0, STOP, STEP).expect("system run");
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
     cfg.plant.fmu = e2e::plant_fmu();
-    // The system's controller FMU runs its estimator at its defaults, `[estimator]` as configured
-    // (fmpy's SSP master applies no parameters), not the preset's `[sequential_tuned]`.
-    cfg.sequential_tuned = None;
+    // The system's controller FMU runs its estimator at its defaults, which are the SIC arm's as
+    // `hess reproduce` scores it (`[sequential_tuned]` over `[estimator]`): the preset as it is.
     let (_, specs) = arm_specs(&cfg).unwrap();
     let mut spec = specs.into_iter().find(|s| s.name == "sic").unwrap();
     // The system's plant runs at its defaults (fmpy's SSP master applies no parameters).

@@ -62,7 +62,8 @@ pub fn documentation_html() -> String {
          estimator is not updated.</p>\n\
          <p><b>Parameters.</b> <code>arm</code>, <code>demand_source</code>, <code>power_tracking</code> and\n\
          every numeric or Boolean key of the <code>hess run</code> configuration's controller, estimator\n\
-         and vehicle sections (defaults: the paper preset, except\n\
+         and vehicle sections (defaults: the paper preset's SIC arm as <code>hess reproduce</code> scores it,\n\
+         its estimator as tuned (<code>[sequential_tuned]</code>), except\n\
          <code>estimator.model.current_held_before = true</code>: the inputs at t<sub>k</sub> were produced by the\n\
          current of the interval that ends there, and the estimators propagate with it). Each has a declared range that fmi2SetReal /\n\
          fmi2SetInteger enforce (fmi2Error naming the key); the whole configuration is checked again at\n\

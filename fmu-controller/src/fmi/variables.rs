@@ -5,7 +5,9 @@
 //! The Real/Integer/Boolean parameters are the keys of the `hess run` configuration's
 //! `[controller]`, `[estimator]` and `[vehicle]` sections (the per-MPC `limits` are copies of
 //! `controller.limits` and are not separate keys), named by their path, e.g.
-//! `controller.mpc_plus_0p5hz.lambda1`; their defaults are the paper preset's. String-valued keys
+//! `controller.mpc_plus_0p5hz.lambda1`; their defaults are the paper preset's SIC arm as `hess
+//! reproduce` scores it (`[sequential_tuned]` over `[estimator]`; the joint EKF's keys are not
+//! the unit's and are left out). String-valued keys
 //! (`injection.mode`, `sequencer.switching.mode`) are fixed by the preset and the `arm` choice.
 
 use std::sync::LazyLock;
@@ -208,8 +210,9 @@ fn flatten(
     match v {
         serde_json::Value::Object(map) => {
             for (k, child) in map {
-                // Per-MPC limits are copies of controller.limits.
-                if k == "limits" && path.len() == 2 {
+                // Per-MPC limits are copies of controller.limits; the joint EKF is not one of the
+                // unit's estimators (it is `hess identify`'s and the study's).
+                if (k == "limits" && path.len() == 2) || (k == "joint" && path.len() == 1) {
                     continue;
                 }
                 path.push(k.clone());

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod identify;
 mod info;
 pub mod mpc;
 pub mod run;
@@ -37,8 +38,10 @@ enum Command {
     Reproduce(run::ReproduceArgs),
     /// The trade-off study over I_ex, noise and seeds (`hess sweep merge` joins shards)
     Sweep(sweep::Args),
-    /// Tune an estimator (multi-scale EKF, sequential) on tuning runs by one stated procedure
+    /// Tune an estimator (sequential, multi-scale EKF, joint EKF) on tuning runs by one stated procedure
     Tune(tune::Args),
+    /// Replay estimators on a recorded cell log (an arm's samples.csv or a cycler CSV)
+    Identify(identify::Args),
 }
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
@@ -53,6 +56,7 @@ pub fn main() -> ExitCode {
         Command::Reproduce(args) => run::reproduce(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
+        Command::Identify(args) => identify::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

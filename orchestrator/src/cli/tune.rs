@@ -5,17 +5,32 @@ use std::path::PathBuf;
 
 use clap::{Args as ClapArgs, ValueEnum};
 
-use crate::estimation::Switching;
+use crate::estimation::{Method, Switching, Trace};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
-use crate::tune::{Target, record, to_toml, tune};
+use crate::tune::{Recording, Target, record, to_toml, tune};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Which {
-    /// The baseline's multi-scale EKF: writes `[baseline_tuned]`.
+    /// The multi-scale EKF (on `baseline` by default: writes `[baseline_tuned]`).
     MultiScale,
-    /// The SIC arm's sequential estimator: writes `[sequential_tuned]`.
+    /// The sequential estimator (on `sic` by default: writes `[sequential_tuned]`).
     Sequential,
-    /// Both, with the same budget each.
+    /// The joint EKF (on both recordings by default).
+    Joint,
+    /// The multi-scale EKF and the sequential estimator on their own recordings (the closed-loop
+    /// arms' sections).
+    Both,
+    /// Every estimator on every recording: the six tunings of the identification study.
+    All,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum WhichRecording {
+    /// Arm `baseline` (MPC−).
+    Baseline,
+    /// Arm `sic` (the injected current).
+    Sic,
+    /// Both.
     Both,
 }
 
@@ -29,6 +44,9 @@ pub struct Args {
     pub fmu: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "both")]
     pub estimator: Which,
+    /// Whose recording to tune on (default: the estimator's own arm; both for the joint EKF).
+    #[arg(long, value_enum)]
+    pub recording: Option<WhichRecording>,
     /// Tuning cycles: built-ins other than the evaluation's, or files.
     #[arg(long, value_delimiter = ',', default_value = "nybus,cbdbus")]
     pub cycles: Vec<String>,
@@ -55,6 +73,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     // this writes anew (so the preset's sections are reproduced from the preset itself).
     cfg.baseline_tuned = None;
     cfg.sequential_tuned = None;
+    cfg.tuned.clear();
     if args.seeds.contains(&cfg.plant.seed) {
         return Err(format!(
             "--seeds {:?} contains the evaluation seed {} (plant.seed): tune on other seeds",
@@ -84,28 +103,33 @@ pub fn run(args: &Args) -> Result<(), String> {
         c.validate()?;
         runs.push(c);
     }
-    let targets: &[Target] = match args.estimator {
-        Which::MultiScale => &[Target::MultiScale],
-        Which::Sequential => &[Target::Sequential],
-        Which::Both => &[Target::MultiScale, Target::Sequential],
-    };
+    let targets = targets(args.estimator, args.recording);
     let mut text = String::new();
-    for &target in targets {
-        let mut traces = Vec::new();
-        for c in &runs {
-            eprintln!(
-                "tune: recording arm `{}` on `{}` ({} cycles), seeds {:?}",
-                target.arm(),
-                c.scenario.cycle,
-                c.scenario.cycles,
-                args.seeds
-            );
-            traces.extend(record(c, target, &args.seeds)?);
+    // Each recording once, whichever estimators are tuned on it.
+    let mut recorded: Vec<(Recording, Vec<Trace>)> = Vec::new();
+    for target in targets {
+        if !recorded.iter().any(|(r, _)| *r == target.recording) {
+            let mut traces = Vec::new();
+            for c in &runs {
+                eprintln!(
+                    "tune: recording arm `{}` on `{}` ({} cycles), seeds {:?}",
+                    target.arm(),
+                    c.scenario.cycle,
+                    c.scenario.cycles,
+                    args.seeds
+                );
+                traces.extend(record(c, target.recording, &args.seeds)?);
+            }
+            recorded.push((target.recording, traces));
         }
-        let t = tune(target, &cfg.estimator, &traces, args.budget);
+        let traces = &recorded
+            .iter()
+            .find(|(r, _)| *r == target.recording)
+            .expect("recorded above")
+            .1;
+        let t = tune(target, &cfg.estimator, traces, args.budget);
         println!(
-            "{}: objective {:.2} % -> {:.2} % in {} evaluations",
-            target.arm(),
+            "{target}: objective {:.2} % -> {:.2} % in {} evaluations",
             100.0 * t.before.total(),
             100.0 * t.after.total(),
             t.evaluations
@@ -119,4 +143,35 @@ pub fn run(args: &Args) -> Result<(), String> {
     std::fs::write(&args.out, &text).map_err(|e| format!("{}: {e}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
+}
+
+/// The (estimator, recording) pairs asked for.
+fn targets(which: Which, recording: Option<WhichRecording>) -> Vec<Target> {
+    let methods: &[Method] = match which {
+        Which::MultiScale => &[Method::MultiScale],
+        Which::Sequential => &[Method::Sequential],
+        Which::Joint => &[Method::Joint],
+        Which::Both => return vec![Target::MULTI_SCALE, Target::SEQUENTIAL],
+        Which::All => &Method::ALL,
+    };
+    let own = |m: Method| match m {
+        Method::MultiScale => vec![Recording::Baseline],
+        Method::Sequential => vec![Recording::Sic],
+        Method::Joint => Recording::ALL.to_vec(),
+    };
+    let mut out = Vec::new();
+    for &method in methods {
+        let recordings = match (recording, which) {
+            (Some(WhichRecording::Baseline), _) => vec![Recording::Baseline],
+            (Some(WhichRecording::Sic), _) => vec![Recording::Sic],
+            (Some(WhichRecording::Both), _) | (None, Which::All) => Recording::ALL.to_vec(),
+            (None, _) => own(method),
+        };
+        out.extend(
+            recordings
+                .into_iter()
+                .map(|recording| Target { method, recording }),
+        );
+    }
+    out
 }

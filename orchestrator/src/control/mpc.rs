@@ -535,10 +535,6 @@ impl Controller for Mpc {
 }
 
 #[cfg(test)]
-#[path = "../../../tests/src/seed.rs"]
-mod seed;
-
-#[cfg(test)]
 mod tests {
     use super::*;
     use crate::control::ControllerInput;
@@ -562,7 +558,7 @@ mod tests {
     /// degenerate (dependent rows dropped before the Newton solve).
     #[test]
     fn a_certified_point_is_the_optimum_whatever_the_active_set() {
-        let seed = seed::test_seed(
+        let seed = crate::test_seed::test_seed(
             "a_certified_point_is_the_optimum_whatever_the_active_set",
             7,
         );

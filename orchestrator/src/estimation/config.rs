@@ -27,6 +27,7 @@ pub struct EstimatorConfig {
     pub step2: Step2Config,
     pub step3: Step3Config,
     pub multiscale: MultiScaleConfig,
+    pub joint: JointConfig,
     pub sequencer: SequencerConfig,
 }
 
@@ -299,6 +300,53 @@ impl Default for MultiScaleConfig {
     }
 }
 
+/// Joint EKF (see [`super::joint_ekf`]): its own covariances, set once by hand for the paper's
+/// cell (`hess tune --estimator joint` tunes them). Standard deviations and random-walk
+/// intensities of `[SoC, v_C, R_s, R_t, τ, 1/Q]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointConfig {
+    /// Measurement-noise variance as a multiple of `model.v_noise_std_v²`: the sensor's noise
+    /// widened to cover the model error (the OCV curve, one RC pair).
+    pub r_scale: f64,
+    pub soc_std0: f64,
+    pub v_c_std0_v: f64,
+    pub r_s_std0_ohm: f64,
+    pub r_t_std0_ohm: f64,
+    pub tau_std0_s: f64,
+    pub inv_q_std0_per_ah: f64,
+    /// Random walks (unit per √s).
+    pub soc_rw: f64,
+    pub v_c_rw_v: f64,
+    pub r_s_rw_ohm: f64,
+    pub r_t_rw_ohm: f64,
+    pub tau_rw_s: f64,
+    pub inv_q_rw_per_ah: f64,
+    /// Iterations of the (iterated) measurement update; 1 = plain EKF.
+    pub iterations: usize,
+}
+
+impl Default for JointConfig {
+    fn default() -> Self {
+        Self {
+            r_scale: 100.0,
+            soc_std0: 0.3,
+            v_c_std0_v: 0.02,
+            r_s_std0_ohm: 0.05,
+            r_t_std0_ohm: 0.03,
+            tau_std0_s: 10.0,
+            inv_q_std0_per_ah: 0.3,
+            soc_rw: 1e-5,
+            v_c_rw_v: 1e-4,
+            r_s_rw_ohm: 1e-6,
+            r_t_rw_ohm: 1e-6,
+            tau_rw_s: 1e-3,
+            inv_q_rw_per_ah: 1e-6,
+            iterations: 5,
+        }
+    }
+}
+
 /// Convergence test of one step: relative standard deviation below `max_rel_std` and relative
 /// change over the last `window_s` seconds below `max_rel_change`, for every parameter of the step
 /// (`R_s`; `R_t` and `τ`; `1/Q`).
@@ -384,33 +432,48 @@ impl Default for SequencerConfig {
     }
 }
 
+/// `Err` naming the first `(name, value)` of `values` that breaks `rule`.
+fn check_all(
+    values: &[(&'static str, f64)],
+    rule: &'static str,
+    ok: impl Fn(f64) -> bool,
+) -> Result<(), EstimationError> {
+    match values.iter().find(|(_, v)| !ok(*v)) {
+        Some(&(name, value)) => Err(EstimationError::Config { name, value, rule }),
+        None => Ok(()),
+    }
+}
+
 impl EstimatorConfig {
     /// Check every value; the error names the field.
     pub fn validate(&self) -> Result<(), EstimationError> {
-        let positive = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(EstimationError::Config {
+        check_all(&self.unbounded_values(), "finite", f64::is_finite)?;
+        check_all(&self.positive_values(), "finite and > 0", |v| {
+            v.is_finite() && v > 0.0
+        })?;
+        check_all(&self.nonnegative_values(), "finite and >= 0", |v| {
+            v.is_finite() && v >= 0.0
+        })?;
+        self.validate_ranges()?;
+        for (name, n) in [
+            ("multiscale.macro_samples", self.multiscale.macro_samples),
+            ("joint.iterations", self.joint.iterations),
+        ] {
+            if n == 0 {
+                return Err(EstimationError::Config {
                     name,
-                    value: v,
-                    rule: "finite and > 0",
-                })
+                    value: 0.0,
+                    rule: ">= 1",
+                });
             }
-        };
-        let nonneg = |name: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(EstimationError::Config {
-                    name,
-                    value: v,
-                    rule: "finite and >= 0",
-                })
-            }
-        };
+        }
+        self.sequencer.validate()
+    }
+
+    /// Values of any sign (the OCV coefficients, the initial gains and RC voltage).
+    fn unbounded_values(&self) -> Vec<(&'static str, f64)> {
         let o = &self.model.ocv;
-        for (name, v) in [
+        vec![
             ("model.ocv.k0", o.k0),
             ("model.ocv.k1", o.k1),
             ("model.ocv.k2", o.k2),
@@ -419,17 +482,21 @@ impl EstimatorConfig {
             ("step1.g0", self.step1.g0),
             ("step2.g0", self.step2.g0),
             ("initial.v_c_v", self.initial.v_c_v),
-        ] {
-            if !v.is_finite() {
-                return Err(EstimationError::Config {
-                    name,
-                    value: v,
-                    rule: "finite",
-                });
-            }
-        }
-        let (i, b) = (&self.initial, &self.bounds);
-        for (name, v) in [
+        ]
+    }
+
+    /// Scales, initial uncertainties and guesses that must be positive.
+    fn positive_values(&self) -> Vec<(&'static str, f64)> {
+        let (i, b, s1, s2, s3, j) = (
+            &self.initial,
+            &self.bounds,
+            &self.step1,
+            &self.step2,
+            &self.step3,
+            &self.joint,
+        );
+        let tc = &s1.rc_time_constants_s;
+        vec![
             ("model.eta", self.model.eta),
             ("model.v_noise_std_v", self.model.v_noise_std_v),
             ("initial.r_s_ohm", i.r_s_ohm),
@@ -440,54 +507,61 @@ impl EstimatorConfig {
             ("bounds.tau_min_s", b.tau_min_s),
             ("bounds.inv_q_min_per_ah", b.inv_q_min_per_ah),
             ("gating.window_s", self.gating.window_s),
-            ("step1.cutoff_hz", self.step1.cutoff_hz),
-            (
-                "step1.rc_time_constants_s[0]",
-                self.step1.rc_time_constants_s[0],
-            ),
-            (
-                "step1.rc_time_constants_s[1]",
-                self.step1.rc_time_constants_s[1],
-            ),
-            (
-                "step1.rc_time_constants_s[2]",
-                self.step1.rc_time_constants_s[2],
-            ),
-            (
-                "step1.rc_time_constants_s[3]",
-                self.step1.rc_time_constants_s[3],
-            ),
-            ("step1.r_s_std0_ohm", self.step1.r_s_std0_ohm),
-            ("step2.cutoff_hz", self.step2.cutoff_hz),
-            ("step2.v_c_std0_v", self.step2.v_c_std0_v),
-            ("step2.r_t_std0_ohm", self.step2.r_t_std0_ohm),
-            ("step2.tau_std0_s", self.step2.tau_std0_s),
-            ("step3.soc_std0", self.step3.soc_std0),
-            ("step3.v_c_std0_v", self.step3.v_c_std0_v),
-            ("step3.inv_q_std0_per_ah", self.step3.inv_q_std0_per_ah),
-            ("step3.inv_q_max_soc_std", self.step3.inv_q_max_soc_std),
+            ("step1.cutoff_hz", s1.cutoff_hz),
+            ("step1.rc_time_constants_s[0]", tc[0]),
+            ("step1.rc_time_constants_s[1]", tc[1]),
+            ("step1.rc_time_constants_s[2]", tc[2]),
+            ("step1.rc_time_constants_s[3]", tc[3]),
+            ("step1.r_s_std0_ohm", s1.r_s_std0_ohm),
+            ("step2.cutoff_hz", s2.cutoff_hz),
+            ("step2.v_c_std0_v", s2.v_c_std0_v),
+            ("step2.r_t_std0_ohm", s2.r_t_std0_ohm),
+            ("step2.tau_std0_s", s2.tau_std0_s),
+            ("step3.soc_std0", s3.soc_std0),
+            ("step3.v_c_std0_v", s3.v_c_std0_v),
+            ("step3.inv_q_std0_per_ah", s3.inv_q_std0_per_ah),
+            ("step3.inv_q_max_soc_std", s3.inv_q_max_soc_std),
             ("multiscale.max_rel_step", self.multiscale.max_rel_step),
-        ] {
-            positive(name, v)?;
-        }
-        for (name, v) in [
+            ("joint.r_scale", j.r_scale),
+            ("joint.soc_std0", j.soc_std0),
+            ("joint.v_c_std0_v", j.v_c_std0_v),
+            ("joint.r_s_std0_ohm", j.r_s_std0_ohm),
+            ("joint.r_t_std0_ohm", j.r_t_std0_ohm),
+            ("joint.tau_std0_s", j.tau_std0_s),
+            ("joint.inv_q_std0_per_ah", j.inv_q_std0_per_ah),
+        ]
+    }
+
+    /// Random walks and other values that may be zero.
+    fn nonnegative_values(&self) -> Vec<(&'static str, f64)> {
+        let (s1, s2, s3, j) = (&self.step1, &self.step2, &self.step3, &self.joint);
+        vec![
             ("gating.min_current_rms_a", self.gating.min_current_rms_a),
-            ("step1.r_s_rw_ohm", self.step1.r_s_rw_ohm),
-            ("step1.rc_std0_ohm", self.step1.rc_std0_ohm),
-            ("step1.rc_rw_ohm", self.step1.rc_rw_ohm),
-            ("step1.g_std0", self.step1.g_std0),
-            ("step1.g_rw", self.step1.g_rw),
-            ("step2.g_std0", self.step2.g_std0),
-            ("step2.v_c_rw_v", self.step2.v_c_rw_v),
-            ("step2.r_t_rw_ohm", self.step2.r_t_rw_ohm),
-            ("step2.tau_rw_s", self.step2.tau_rw_s),
-            ("step2.g_rw", self.step2.g_rw),
-            ("step3.soc_rw", self.step3.soc_rw),
-            ("step3.v_c_rw_v", self.step3.v_c_rw_v),
-            ("step3.inv_q_rw_per_ah", self.step3.inv_q_rw_per_ah),
-        ] {
-            nonneg(name, v)?;
-        }
+            ("step1.r_s_rw_ohm", s1.r_s_rw_ohm),
+            ("step1.rc_std0_ohm", s1.rc_std0_ohm),
+            ("step1.rc_rw_ohm", s1.rc_rw_ohm),
+            ("step1.g_std0", s1.g_std0),
+            ("step1.g_rw", s1.g_rw),
+            ("step2.g_std0", s2.g_std0),
+            ("step2.v_c_rw_v", s2.v_c_rw_v),
+            ("step2.r_t_rw_ohm", s2.r_t_rw_ohm),
+            ("step2.tau_rw_s", s2.tau_rw_s),
+            ("step2.g_rw", s2.g_rw),
+            ("step3.soc_rw", s3.soc_rw),
+            ("step3.v_c_rw_v", s3.v_c_rw_v),
+            ("step3.inv_q_rw_per_ah", s3.inv_q_rw_per_ah),
+            ("joint.soc_rw", j.soc_rw),
+            ("joint.v_c_rw_v", j.v_c_rw_v),
+            ("joint.r_s_rw_ohm", j.r_s_rw_ohm),
+            ("joint.r_t_rw_ohm", j.r_t_rw_ohm),
+            ("joint.tau_rw_s", j.tau_rw_s),
+            ("joint.inv_q_rw_per_ah", j.inv_q_rw_per_ah),
+        ]
+    }
+
+    /// Upper bounds above lower bounds; the initial SoC inside `(0, 1)`.
+    fn validate_ranges(&self) -> Result<(), EstimationError> {
+        let b = &self.bounds;
         for (name, lo, hi) in [
             ("bounds.r_max_ohm", b.r_min_ohm, b.r_max_ohm),
             ("bounds.tau_max_s", b.tau_min_s, b.tau_max_s),
@@ -505,44 +579,46 @@ impl EstimatorConfig {
                 });
             }
         }
-        if !(i.soc > 0.0 && i.soc < 1.0) {
+        let soc = self.initial.soc;
+        if !(soc > 0.0 && soc < 1.0) {
             return Err(EstimationError::Config {
                 name: "initial.soc",
-                value: i.soc,
+                value: soc,
                 rule: "strictly between 0 and 1",
             });
         }
-        if self.multiscale.macro_samples == 0 {
-            return Err(EstimationError::Config {
-                name: "multiscale.macro_samples",
-                value: 0.0,
-                rule: ">= 1",
-            });
-        }
-        let s = &self.sequencer;
+        Ok(())
+    }
+}
+
+impl SequencerConfig {
+    fn validate(&self) -> Result<(), EstimationError> {
         for (name, c) in [
-            ("sequencer.step1", s.step1),
-            ("sequencer.step2", s.step2),
-            ("sequencer.step3", s.step3),
+            ("sequencer.step1", self.step1),
+            ("sequencer.step2", self.step2),
+            ("sequencer.step3", self.step3),
         ] {
-            for v in [c.window_s, c.max_rel_change, c.max_rel_std] {
-                positive(name, v)?;
-            }
+            let values = [
+                (name, c.window_s),
+                (name, c.max_rel_change),
+                (name, c.max_rel_std),
+            ];
+            check_all(&values, "finite and > 0", |v| v.is_finite() && v > 0.0)?;
         }
-        match s.switching {
-            Switching::Durations { step1_s, step2_s } => {
-                positive("sequencer.switching.step1_s", step1_s)?;
-                positive("sequencer.switching.step2_s", step2_s)?;
-            }
+        let durations = match self.switching {
+            Switching::Durations { step1_s, step2_s } => vec![
+                ("sequencer.switching.step1_s", step1_s),
+                ("sequencer.switching.step2_s", step2_s),
+            ],
             Switching::Cycles {
                 step1_cycles,
                 step2_cycles,
-            } => {
-                positive("sequencer.switching.step1_cycles", step1_cycles)?;
-                positive("sequencer.switching.step2_cycles", step2_cycles)?;
-            }
-            Switching::Convergence => {}
-        }
-        Ok(())
+            } => vec![
+                ("sequencer.switching.step1_cycles", step1_cycles),
+                ("sequencer.switching.step2_cycles", step2_cycles),
+            ],
+            Switching::Convergence => vec![],
+        };
+        check_all(&durations, "finite and > 0", |v| v.is_finite() && v > 0.0)
     }
 }

@@ -1,4 +1,5 @@
-//! Battery state and parameter estimation: high-pass filters, the sequential EKFs, the multi-scale EKF.
+//! Battery state and parameter estimation: high-pass filters, the sequential EKFs, the multi-scale
+//! EKF, the joint EKF, and the information bound they are measured against.
 //!
 //! Everything here works on the monitored cell (paper Table II): current `i_cell` in A (positive
 //! discharges), terminal voltage `v_cell` in V, absolute time `t` in s. The estimators carry their
@@ -12,33 +13,43 @@
 //! | [`ekf_rc`] | step 2: EKF on `[v_C, R_t, τ]` (plus an optional OCV-drift gain) on filtered signals |
 //! | [`dual_ekf`] | step 3: dual EKF, states `[SoC, v_C]`, parameter `1/Q`, unfiltered |
 //! | [`multiscale`] | baseline: multi-scale EKF, `[SoC, v_C]` fast, `[R_s, R_t, τ, 1/Q]` slow |
+//! | [`joint_ekf`] | baseline: one EKF over `[SoC, v_C, R_s, R_t, τ, 1/Q]` (the textbook joint filter) |
+//! | [`fisher`] | the information bound (Cramér–Rao) of the parameters from a recorded current |
+//! | [`cell_model`] | the discrete cell model the joint EKF and the information bound share |
 //! | [`sequencer`] | runs steps 1 → 2 → 3, switching on convergence or after set durations |
 //! | [`config`] | tuning (serde), shared by both arms of a comparison |
+//! | [`replay`] | any estimator ([`Method`]) on any recording ([`Trace`]), scored over the step windows |
 //!
 //! The closed loop calls [`Estimator::update`] at each controller sample and reads
 //! [`Estimator::estimates`] whenever it likes.
 
+pub mod cell_model;
 pub mod config;
 pub mod dual_ekf;
 pub mod ekf_rc;
+pub mod fisher;
 pub mod gate;
 pub mod highpass;
+pub mod joint_ekf;
 pub mod kf_rs;
 mod linalg;
 pub mod multiscale;
 pub mod ocv;
+pub mod replay;
 pub mod sequencer;
 
 pub use config::{
-    ConvergenceTest, EstimatorConfig, GatingConfig, InitialGuess, MultiScaleConfig,
+    ConvergenceTest, EstimatorConfig, GatingConfig, InitialGuess, JointConfig, MultiScaleConfig,
     ParameterBounds, SequencerConfig, Step1Config, Step2Config, Step3Config, Switching,
 };
 pub use dual_ekf::DualEkf;
 pub use ekf_rc::RcEkf;
 pub use highpass::HighPass;
+pub use joint_ekf::JointEkf;
 pub use kf_rs::RsKf;
 pub use multiscale::MultiScaleEkf;
 pub use ocv::OcvModel;
+pub use replay::{Method, Trace, TraceSample, replay};
 pub use sequencer::SequentialEstimator;
 
 use serde::Serialize;
@@ -82,6 +93,8 @@ pub enum EstimatorStep {
     Step3SocCapacity,
     /// The multi-scale EKF baseline (everything at once).
     MultiScale,
+    /// The joint EKF (everything at once, one filter).
+    Joint,
 }
 
 /// The estimates at one instant, in the paper's terms. Variances are those of the filter that owns

@@ -10,6 +10,7 @@ use std::path::Path;
 mod figures;
 mod headline;
 mod sections;
+mod study;
 
 use crate::runner::config::RunConfig;
 use crate::runner::preflight::Preflight;
@@ -73,6 +74,9 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     if let Some(st) = &s.across_seeds {
         super::seeds::section(&mut m, st);
     }
+    if let Some(st) = &s.study {
+        study::study_section(&mut m, st);
+    }
     let _ = writeln!(m, "\n## Figures\n");
     for (f, what) in FIGURES {
         let _ = writeln!(m, "- `figures/{f}`: {what}");
@@ -92,6 +96,20 @@ pub fn write_report(
     across_seeds: Option<SeedStudy>,
 ) -> Result<Summary, String> {
     let mut summary = summarize(cfg, specs, results, check);
+    let recordings = match &across_seeds {
+        Some(st) => st.recordings.clone(),
+        None => super::identification::recordings_of(cfg.plant.seed, specs, results)
+            .into_iter()
+            .collect(),
+    };
+    let study = super::identification::study(cfg, &recordings)?;
+    if study.best_mpc_minus.is_none() {
+        summary.reasons.insert(
+            "identification_headline".into(),
+            super::identification::NO_RECORDING.into(),
+        );
+    }
+    summary.study = Some(study);
     summary.across_seeds = across_seeds;
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let path = out.join("summary.json");

@@ -11,6 +11,7 @@ use crate::runner::experiment::{arm_specs, run_arms};
 use crate::sweep::output::pm;
 use crate::sweep::stats::MeanCi;
 
+use super::identification::{SeedRecordings, recordings_of};
 use super::metrics;
 use super::summary::{IDENTIFYING_ARMS, Identification, identifications};
 
@@ -40,6 +41,9 @@ pub struct SeedStudy {
     pub rs_rms_reduction_vs_described_percent: MeanCi,
     /// Runs that stopped early (`seed arm: error`); their numbers are left out of the means.
     pub stopped_early: Vec<String>,
+    /// Each seed's `sic` and `baseline` recordings, for the identification study.
+    #[serde(skip)]
+    pub recordings: Vec<SeedRecordings>,
 }
 
 impl SeedStudy {
@@ -79,8 +83,10 @@ pub fn study(cfg: &RunConfig, seeds: &[i32]) -> Result<SeedStudy, String> {
     let mut stopped_early = Vec::new();
     // Per seed, the arms that finished: a run that stopped early leaves no number.
     let mut per_seed: Vec<Vec<Scored>> = Vec::new();
+    let mut recordings = Vec::new();
     for (seed, s) in seeds.iter().zip(&specs) {
         let r: Vec<ArmResult> = results.by_ref().take(s.len()).collect();
+        recordings.extend(recordings_of(*seed, s, &r));
         let mut finished = Vec::new();
         for (name, id) in identifications(s, &r) {
             let k = s
@@ -143,6 +149,7 @@ pub fn study(cfg: &RunConfig, seeds: &[i32]) -> Result<SeedStudy, String> {
         rs_rms_reduction_vs_described_percent: reduction("baseline"),
         arms,
         stopped_early,
+        recordings,
     })
 }
 

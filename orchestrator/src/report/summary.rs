@@ -83,6 +83,10 @@ pub struct Summary {
     /// The identifying arms rerun over several noise seeds (`--seeds`), when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub across_seeds: Option<super::seeds::SeedStudy>,
+    /// Every estimator on every recording (`identification_study`, `information_bound`,
+    /// `identification_headline`): over the seeds of `across_seeds`, else over this run's.
+    #[serde(flatten)]
+    pub study: Option<super::identification::IdentificationStudy>,
     /// Amplitude of the battery current at the injection frequencies in the SIC run's step
     /// windows (A), of the same in a reference arm without injection over the same window
     /// (`mpc-minus-0.2s` for 0.5 Hz, `baseline` for 0.05 Hz), the line the injection adds
@@ -492,6 +496,7 @@ pub fn summarize(
         sic_convergence: sic_convergence_id,
         sic_convergence_step_times: sic_convergence.and_then(|r| r.step_times),
         across_seeds: None,
+        study: None,
         injected_amplitude_0p5hz_a,
         injected_amplitude_0p05hz_a,
         reference_amplitude_0p5hz_a,

@@ -131,6 +131,38 @@ pub struct ArmResult {
     pub wall_time_s: f64,
 }
 
+impl ArmResult {
+    /// The run as a recording: the monitored cell's measurements and the plant's truth, for a
+    /// replay of any estimator (`seed`: the plant's; `switching`: the step durations it ran).
+    pub fn trace(
+        &self,
+        seed: i32,
+        switching: crate::estimation::Switching,
+    ) -> crate::estimation::Trace {
+        let samples = self
+            .samples
+            .iter()
+            .map(|s| crate::estimation::TraceSample {
+                m: crate::estimation::Measurement {
+                    t: s.t,
+                    i_cell: s.i_cell,
+                    v_cell: s.v_cell,
+                },
+                r_s: s.r_s_cell,
+                r_t: s.r_t_cell,
+                tau: s.tau_cell,
+                q_ah: s.q_cell_ah,
+                soc: s.soc_cell,
+            })
+            .collect();
+        crate::estimation::Trace {
+            seed,
+            switching,
+            samples,
+        }
+    }
+}
+
 struct Controllers {
     mpcs: Vec<(&'static str, Mpc)>,
 }

@@ -35,6 +35,12 @@ pub struct RunConfig {
     /// keep theirs. Absent: the SIC arms read `[estimator]` as it is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sequential_tuned: Option<toml::Table>,
+    /// The rest of the identification study's tunings (`hess tune --estimator E --recording R`):
+    /// `[tuned.<estimator>_on_<recording>]` (`joint_on_baseline`, `joint_on_sic`,
+    /// `multiscale_on_sic`, `sequential_on_baseline`), each `[estimator]` keys over
+    /// `[estimator]`. The study's other two are `[baseline_tuned]` and `[sequential_tuned]`.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub tuned: BTreeMap<String, toml::Table>,
     /// How values the file did not set were resolved (printed as comments by `--print-config`).
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -100,6 +106,7 @@ impl Default for RunConfig {
             },
             baseline_tuned: None,
             sequential_tuned: None,
+            tuned: BTreeMap::new(),
             notes: Vec::new(),
         }
     }
@@ -268,7 +275,32 @@ impl RunConfig {
             .map_err(|e| format!("estimator: {e}"))?;
         self.baseline_tuned_estimator()?;
         self.sic_estimator()?;
+        for key in self.tuned.keys() {
+            if !STUDY_TUNED_KEYS.contains(&key.as_str()) {
+                return Err(format!(
+                    "[tuned.{key}]: unknown section (known: {})",
+                    STUDY_TUNED_KEYS.join(", ")
+                ));
+            }
+            self.tuned_estimator(&format!("tuned.{key}"))?;
+        }
         Ok(())
+    }
+
+    /// The estimator configuration of a tuned section by its name (`baseline_tuned`,
+    /// `sequential_tuned` or `tuned.<key>`): the section over `[estimator]`, `None` when the file
+    /// has no such section.
+    pub fn tuned_estimator(&self, section: &str) -> Result<Option<EstimatorConfig>, String> {
+        let patch = match section {
+            "baseline_tuned" => self.baseline_tuned.as_ref(),
+            "sequential_tuned" => self.sequential_tuned.as_ref(),
+            _ => section
+                .strip_prefix("tuned.")
+                .and_then(|k| self.tuned.get(k)),
+        };
+        patch
+            .map(|p| self.patched_estimator(section, p))
+            .transpose()
     }
 
     /// The estimator configuration of the `baseline-tuned` arm: `[baseline_tuned]` over
@@ -301,6 +333,14 @@ impl RunConfig {
         Ok(cfg)
     }
 }
+
+/// The sections `[tuned.<key>]` may have.
+pub const STUDY_TUNED_KEYS: [&str; 4] = [
+    "joint_on_baseline",
+    "joint_on_sic",
+    "multiscale_on_sic",
+    "sequential_on_baseline",
+];
 
 /// `patch` over `base`, recursively for tables.
 fn merge(base: &mut toml::Table, patch: &toml::Table) {
@@ -430,7 +470,7 @@ mod tests {
         let sic = paper.sic_estimator().unwrap();
         assert_ne!(sic.step2.tau_rw_s, paper.estimator.step2.tau_rw_s);
         assert_eq!(sic.model.v_noise_std_v, paper.estimator.model.v_noise_std_v);
-        let bad = PAPER_PRESET.replace("tau_rw_s = 6.005e-3", "tau_rw_s = -1.0");
+        let bad = PAPER_PRESET.replace("tau_rw_s = 5.613e-3", "tau_rw_s = -1.0");
         assert_ne!(
             bad, PAPER_PRESET,
             "the preset's [sequential_tuned] sets tau_rw_s"
@@ -438,6 +478,17 @@ mod tests {
         let e = RunConfig::from_toml("bad.toml", &bad).unwrap_err();
         assert!(
             e.contains("sequential_tuned") && e.contains("tau_rw_s"),
+            "{e}"
+        );
+        // The study's sections: each known one patches, an unknown one is named.
+        for key in STUDY_TUNED_KEYS {
+            let c = paper.tuned_estimator(&format!("tuned.{key}")).unwrap();
+            assert!(c.is_some_and(|c| c != paper.estimator), "{key}");
+        }
+        let bad = format!("{PAPER_PRESET}\n[tuned.joint_on_moon.joint]\nr_scale = 1.0\n");
+        let e = RunConfig::from_toml("bad.toml", &bad).unwrap_err();
+        assert!(
+            e.contains("[tuned.joint_on_moon]") && e.contains("joint_on_sic"),
             "{e}"
         );
     }

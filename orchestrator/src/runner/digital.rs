@@ -105,9 +105,10 @@ impl DemandSource {
     }
 }
 
-/// Everything the unit is configured with: by default the paper preset, with the estimators told
-/// that each measurement's current is the one held over the interval that ends at it
-/// (`estimator.model.current_held_before`, the unit's timing).
+/// Everything the unit is configured with: by default the paper preset's SIC arm as `hess
+/// reproduce` scores it (its estimator as tuned, `[sequential_tuned]` over `[estimator]`), with
+/// the estimators told that each measurement's current is the one held over the interval that
+/// ends at it (`estimator.model.current_held_before`, the unit's timing).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DigitalConfig {
     pub arm: Arm,
@@ -122,7 +123,8 @@ impl Default for DigitalConfig {
     fn default() -> Self {
         let paper = RunConfig::from_toml("paper.toml", PAPER_PRESET)
             .expect("the built-in paper preset is valid");
-        let mut cfg = Self::from_run_config(&paper, Arm::Sic);
+        let mut cfg = Self::from_run_config(&paper, Arm::Sic)
+            .expect("the built-in paper preset's SIC arm is valid");
         // The unit's measurements are taken before its command changes (module docs).
         cfg.estimator.model.current_held_before = true;
         cfg
@@ -130,21 +132,26 @@ impl Default for DigitalConfig {
 }
 
 impl DigitalConfig {
-    /// The controller and estimator of a `hess run` configuration, for one arm, with the
-    /// demand from the configuration's cycle if it is a built-in one.
-    pub fn from_run_config(cfg: &RunConfig, arm: Arm) -> Self {
+    /// The controller and estimator of a `hess run` configuration, for one arm (the SIC arm's
+    /// estimator with its tuned section, as `hess run` runs it), with the demand from the
+    /// configuration's cycle if it is a built-in one.
+    pub fn from_run_config(cfg: &RunConfig, arm: Arm) -> Result<Self, String> {
         let demand_source = DemandSource::ALL
             .into_iter()
             .find(|d| d.name() == cfg.scenario.cycle)
             .unwrap_or(DemandSource::Input);
-        Self {
+        let estimator = match arm {
+            Arm::Sic => cfg.sic_estimator()?,
+            _ => cfg.estimator.clone(),
+        };
+        Ok(Self {
             arm,
             demand_source,
             power_tracking: cfg.plant.power_tracking,
             vehicle: cfg.vehicle,
             controller: cfg.controller.clone(),
-            estimator: cfg.estimator.clone(),
-        }
+            estimator,
+        })
     }
 
     /// Check every value (messages name the key, e.g. `controller.mpc_minus: …`).
@@ -368,6 +375,7 @@ fn step_code(step: EstimatorStep) -> i32 {
         EstimatorStep::Step2RcPair => 2,
         EstimatorStep::Step3SocCapacity => 3,
         EstimatorStep::MultiScale => 4,
+        EstimatorStep::Joint => 5,
     }
 }
 

@@ -97,6 +97,7 @@ fn step_of(code: i32) -> Option<EstimatorStep> {
         2 => Some(EstimatorStep::Step2RcPair),
         3 => Some(EstimatorStep::Step3SocCapacity),
         4 => Some(EstimatorStep::MultiScale),
+        5 => Some(EstimatorStep::Joint),
         _ => None,
     }
 }

@@ -79,7 +79,8 @@ pub fn run_shard(
                 });
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 bar.set_message(format!("{k}/{n_runs} runs"));
-                RunRow::new(run, run.noise_level * cfg.nominal_noise_std_v, &result)
+                let sigma = run.noise_level * cfg.nominal_noise_std_v;
+                RunRow::new(run, sigma, &spec.estimator_config, &result)
             })
             .collect()
     });

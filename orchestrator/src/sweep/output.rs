@@ -34,6 +34,7 @@ struct SummaryRow {
     r_s_rms_second_half_mohm_ci95: f64,
     r_s_final_error_mohm_mean: f64,
     r_s_final_error_mohm_std: f64,
+    r_s_bound_mohm_mean: f64,
     loss_kj_mean: f64,
     loss_kj_ci95: f64,
     internal_kj_mean: f64,
@@ -60,6 +61,7 @@ fn summary_csv(s: &SweepSummary) -> Result<String, String> {
             r_s_rms_second_half_mohm_ci95: p.r_s_rms_second_half_mohm.ci95,
             r_s_final_error_mohm_mean: p.r_s_final_error_mohm.mean,
             r_s_final_error_mohm_std: p.r_s_final_error_mohm.std,
+            r_s_bound_mohm_mean: p.r_s_bound_mohm.mean,
             loss_kj_mean: p.loss_kj.mean,
             loss_kj_ci95: p.loss_kj.ci95,
             internal_kj_mean: p.internal_kj.mean,
@@ -93,11 +95,12 @@ fn point_line(p: &PointSummary) -> String {
         RunKind::MpcPlus => format!("MPC+ I_ex = {} A", p.i_ex_a),
     };
     format!(
-        "| {what} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        "| {what} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
         pm(&p.r_s_rms_mohm, 2),
         pm(&p.r_s_rms_second_half_mohm, 2),
         pm(&p.r_s_final_error_mohm, 3),
         std_text(&p.r_s_final_error_mohm, 3),
+        bound_text(p),
         pm(&p.loss_kj, 2),
         pm(&p.internal_kj, 1),
         pm(&p.unmet_kj, 2),
@@ -135,6 +138,17 @@ fn equal_terms(s: &SweepSummary, noise: f64) -> Option<String> {
          the MPC− point differs in both): {}.",
         extra.join(", ")
     ))
+}
+
+/// The Cramér–Rao bound on R_s and the spread across seeds as a multiple of it.
+fn bound_text(p: &PointSummary) -> String {
+    let b = p.r_s_bound_mohm.mean;
+    let spread = p.r_s_final_error_mohm.std;
+    match (b.is_finite(), spread.is_finite()) {
+        (true, true) => format!("{b:.4} (spread {:.1}×)", spread / b),
+        (true, false) => format!("{b:.4}"),
+        _ => "— (singular: the run has no data on R_s)".into(),
+    }
 }
 
 /// The seeds' standard deviation: the noise-limited spread of the estimate.
@@ -196,16 +210,19 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
         "Mean ± 95 % interval over seeds (Student t, n − 1 degrees of freedom). R_s RMS error of \
          the monitored cell over the whole run (from the initial guess, as the paper's figures) \
          and over its second half; the final error and its standard deviation across seeds (the \
-         spread the sensor noise leaves in the estimate); energy loss and internal energy from the FMU's meters; the \
+         spread the sensor noise leaves in the estimate) beside the Cramér–Rao bound (the \
+         standard deviation of any unbiased R_s estimate from the run's cell current and \
+         σ, every cell parameter and initial state unknown; `estimation/fisher.rs`), and that spread \
+         as a multiple of it; energy loss and internal energy from the FMU's meters; the \
          0.5 Hz line is the measured amplitude in the battery current.\n"
     );
     for &noise in &s.noise_levels {
         let _ = writeln!(md, "### {:.0} % noise\n", 100.0 * noise);
         let _ = writeln!(
             md,
-            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | R_s final error (mΩ) | its std across seeds (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
+            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | R_s final error (mΩ) | its std across seeds (mΩ) | Cramér–Rao bound on R_s (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
         for p in s.points.iter().filter(|p| p.noise_level == noise) {
             let _ = writeln!(md, "{}", point_line(p));
         }
@@ -218,17 +235,18 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
     let _ = writeln!(md, "Method: {}.\n", s.knee_method);
     let _ = writeln!(
         md,
-        "| noise | knee (loss vs R_s RMS) | knee (I_ex vs R_s RMS) | knee (loss vs R_s RMS, 2nd half) | seeds whose own curve has the first knee |"
+        "| noise | knee (loss vs R_s RMS) | knee (I_ex vs R_s RMS) | knee (loss vs R_s RMS, 2nd half) | knee (loss vs the Cramér–Rao bound) | seeds whose own curve has the first knee |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
     for k in &s.knees {
         let _ = writeln!(
             md,
-            "| {:.0} % | {} | {} | {} | {:.0} % |",
+            "| {:.0} % | {} | {} | {} | {} | {:.0} % |",
             100.0 * k.noise_level,
             knee_text(k.knee_i_ex_a),
             knee_text(k.knee_vs_i_ex_a),
             knee_text(k.knee_second_half_i_ex_a),
+            knee_text(k.knee_bound_i_ex_a),
             100.0 * k.seed_agreement
         );
     }

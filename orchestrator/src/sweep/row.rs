@@ -4,6 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::estimation::EstimatorConfig;
+use crate::estimation::cell_model::CellModel;
+use crate::estimation::fisher;
+use crate::estimation::replay::Span;
 use crate::report::metrics::{self, Window};
 use crate::runner::{ArmResult, Sample};
 
@@ -40,6 +44,10 @@ pub struct RunRow {
     /// the sequential estimator never leaves step 1 here), else NaN.
     pub r_t_rms_mohm: f64,
     pub tau_rms_s: f64,
+    /// The information bound on `R_s` (mΩ): the Cramér–Rao standard deviation of any unbiased
+    /// estimate from the run's cell current and its σ, every cell parameter and initial state
+    /// unknown (NaN where singular). The estimator's spread across seeds is compared with it.
+    pub r_s_bound_mohm: f64,
     /// Amplitude of the 0.5 Hz line in the battery current (A): the injection really applied
     /// (NaN for MPC−).
     pub line_0p5hz_a: f64,
@@ -50,7 +58,12 @@ pub struct RunRow {
 }
 
 impl RunRow {
-    pub fn new(run: &GridRun, noise_std_v: f64, r: &ArmResult) -> Self {
+    pub fn new(
+        run: &GridRun,
+        noise_std_v: f64,
+        estimator: &EstimatorConfig,
+        r: &ArmResult,
+    ) -> Self {
         let s = &r.samples;
         let end = s.last().map_or(0.0, |x| x.t + x.h);
         let whole = Window {
@@ -94,6 +107,7 @@ impl RunRow {
             r_s_final_error_mohm: 1e3 * metrics::final_error(s, whole, rs),
             r_t_rms_mohm,
             tau_rms_s,
+            r_s_bound_mohm: r_s_bound_mohm(r, noise_std_v, estimator),
             line_0p5hz_a,
             fallbacks: metrics::solver(r).fallbacks,
             error: r.error.clone().unwrap_or_default(),
@@ -103,4 +117,22 @@ impl RunRow {
     pub fn failed(&self) -> bool {
         !self.error.is_empty()
     }
+}
+
+/// The bound on R_s from the whole run (see [`RunRow::r_s_bound_mohm`]).
+fn r_s_bound_mohm(r: &ArmResult, sigma: f64, estimator: &EstimatorConfig) -> f64 {
+    let model = CellModel {
+        ocv: estimator.model.ocv,
+        eta: estimator.model.eta,
+    };
+    let trace = r.trace(0, estimator.sequencer.switching);
+    let all = Span {
+        from_s: f64::NEG_INFINITY,
+        to_s: f64::INFINITY,
+    };
+    let held = estimator.model.current_held_before;
+    fisher::information(&model, &trace, all, sigma, held)
+        .bound()
+        .rs_mohm
+        .unwrap_or(f64::NAN)
 }

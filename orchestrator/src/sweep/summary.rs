@@ -30,6 +30,9 @@ pub struct PointSummary {
     pub line_0p5hz_a: MeanCi,
     pub r_t_rms_mohm: MeanCi,
     pub tau_rms_s: MeanCi,
+    /// The information bound on R_s (mΩ), mean over the seeds: what the final error's spread
+    /// across seeds is compared with.
+    pub r_s_bound_mohm: MeanCi,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -42,6 +45,8 @@ pub struct KneeSummary {
     /// Knee of the second half's R_s RMS error (after the convergence from the initial guess: the
     /// noise-limited error) against energy loss, on the seed means.
     pub knee_second_half_i_ex_a: Option<f64>,
+    /// The knee of the information-theoretic curve: loss against the bound on R_s.
+    pub knee_bound_i_ex_a: Option<f64>,
     /// Knee (against energy loss) of each seed's own curve, in seed order.
     pub knee_per_seed_i_ex_a: Vec<Option<f64>>,
     /// Share of seeds whose own knee is the knee of the means.
@@ -85,6 +90,7 @@ fn point(noise_level: f64, kind: RunKind, i_ex_a: f64, rows: &[&RunRow]) -> Poin
         line_0p5hz_a: m(|r| r.line_0p5hz_a),
         r_t_rms_mohm: m(|r| r.r_t_rms_mohm),
         tau_rms_s: m(|r| r.tau_rms_s),
+        r_s_bound_mohm: m(|r| r.r_s_bound_mohm),
     }
 }
 
@@ -140,6 +146,12 @@ pub fn summarize(m: &Merged) -> SweepSummary {
                 .map(|p| (p.loss_kj.mean, p.r_s_rms_second_half_mohm.mean))
                 .collect::<Vec<_>>(),
         ));
+        let knee_bound_i_ex_a = at(chord_knee(
+            &curve
+                .iter()
+                .map(|p| (p.loss_kj.mean, p.r_s_bound_mohm.mean))
+                .collect::<Vec<_>>(),
+        ));
         let knee_per_seed_i_ex_a: Vec<Option<f64>> = plan
             .seeds
             .iter()
@@ -165,6 +177,7 @@ pub fn summarize(m: &Merged) -> SweepSummary {
             knee_i_ex_a,
             knee_vs_i_ex_a,
             knee_second_half_i_ex_a,
+            knee_bound_i_ex_a,
             seed_agreement: agree as f64 / plan.seeds.len().max(1) as f64,
             knee_per_seed_i_ex_a,
         });

@@ -9,13 +9,12 @@
 //! estimates). For the sequential estimator it is exact up to the R̂_s fed back to MPC+, which
 //! changes the currents by a fraction of a percent; the switch times are the configured durations.
 //!
-//! **Objective** (smaller is better): the sum over the estimator's parameters of the RMS error
-//! relative to the truth, each over its window, averaged over the tuning seeds:
+//! **Objective** (smaller is better): the sum over the parameters of the RMS error relative to
+//! the truth, each over its window, averaged over the tuning seeds:
 //! `J = Σ_θ RMS(clip((θ̂ − θ)/θ, ±1))` for θ ∈ {R_s, R_t, τ, Q, SoC} (the clip keeps an estimate
-//! sitting at a bound from outweighing every other term). Windows: the whole run for the
-//! multi-scale EKF (it estimates everything at once); step 1 for R_s, step 2 for R_t and τ, step 3
-//! for SoC and Q for the sequential estimator (each step's own job). A replay that fails
-//! numerically scores +∞.
+//! sitting at a bound from outweighing every other term). The windows are the report's for every
+//! estimator and recording: step 1 of the recorded run for R_s, step 2 for R_t and τ, step 3 for
+//! SoC and Q. A replay that fails numerically scores +∞.
 //!
 //! **Search.** Nelder–Mead on the base-10 logarithms of the knobs (every knob is a positive
 //! scale: initial standard deviations, random-walk intensities, the trust region), from the
@@ -28,10 +27,8 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use crate::estimation::{
-    Estimates, EstimationError, Estimator, EstimatorConfig, EstimatorStep, Measurement,
-    MultiScaleEkf, SequentialEstimator, Switching,
-};
+use crate::estimation::replay::{Span, StepWindows};
+use crate::estimation::{EstimationError, EstimatorConfig, Method, Switching, Trace, replay};
 use crate::runner::config::RunConfig;
 use crate::runner::experiment::arm_specs;
 use crate::runner::{ArmResult, run_arm};
@@ -39,69 +36,93 @@ use crate::runner::{ArmResult, run_arm};
 mod nelder_mead;
 pub use nelder_mead::{Minimum, nelder_mead};
 
-/// Which estimator is tuned.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Whose data an estimator is tuned (and evaluated) on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Target {
-    /// The baseline's multi-scale EKF (arm `baseline`).
-    MultiScale,
-    /// The sequential estimator of the SIC arm (arm `sic`).
-    Sequential,
+pub enum Recording {
+    /// Arm `baseline`: MPC−, no injection.
+    Baseline,
+    /// Arm `sic`: MPC+ 0.5 Hz → MPC+ 0.05 Hz → MPC−, the injected current.
+    Sic,
+}
+
+impl Recording {
+    pub const ALL: [Recording; 2] = [Recording::Baseline, Recording::Sic];
+
+    /// The arm whose run is recorded.
+    pub fn arm(self) -> &'static str {
+        match self {
+            Recording::Baseline => "baseline",
+            Recording::Sic => "sic",
+        }
+    }
+}
+
+/// What is tuned: an estimator on one recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct Target {
+    pub method: Method,
+    pub recording: Recording,
 }
 
 impl Target {
-    pub fn arm(self) -> &'static str {
-        match self {
-            Target::MultiScale => "baseline",
-            Target::Sequential => "sic",
-        }
-    }
-}
+    /// The multi-scale EKF on MPC− data: the closed-loop arm `baseline-tuned`.
+    pub const MULTI_SCALE: Target = Target {
+        method: Method::MultiScale,
+        recording: Recording::Baseline,
+    };
+    /// The sequential estimator on the SIC data: the closed-loop SIC arms.
+    pub const SEQUENTIAL: Target = Target {
+        method: Method::Sequential,
+        recording: Recording::Sic,
+    };
 
-/// One recorded sample: what the estimator saw and the truth behind it.
-#[derive(Debug, Clone, Copy)]
-pub struct TraceSample {
-    pub m: Measurement,
-    pub r_s: f64,
-    pub r_t: f64,
-    pub tau: f64,
-    pub q_ah: f64,
-    pub soc: f64,
-}
-
-/// The recorded run of one tuning seed.
-#[derive(Debug, Clone)]
-pub struct Trace {
-    pub seed: i32,
-    /// The step durations of the recorded run (its cycle's), which the replay keeps.
-    pub switching: Switching,
-    pub samples: Vec<TraceSample>,
-}
-
-impl Trace {
-    pub fn from_arm(seed: i32, switching: Switching, r: &ArmResult) -> Self {
-        let samples = r
-            .samples
-            .iter()
-            .map(|s| TraceSample {
-                m: Measurement {
-                    t: s.t,
-                    i_cell: s.i_cell,
-                    v_cell: s.v_cell,
-                },
-                r_s: s.r_s_cell,
-                r_t: s.r_t_cell,
-                tau: s.tau_cell,
-                q_ah: s.q_cell_ah,
-                soc: s.soc_cell,
+    /// The six of the identification study.
+    pub fn all() -> Vec<Target> {
+        Recording::ALL
+            .into_iter()
+            .flat_map(|recording| {
+                Method::ALL
+                    .into_iter()
+                    .map(move |method| Target { method, recording })
             })
-            .collect();
-        Self {
-            seed,
-            switching,
-            samples,
+            .collect()
+    }
+
+    pub fn arm(self) -> &'static str {
+        self.recording.arm()
+    }
+
+    /// The configuration section the tuned values go to: `[baseline_tuned]` and
+    /// `[sequential_tuned]` for the closed-loop arms, `[tuned.<method>_on_<recording>]` for the
+    /// rest of the study.
+    pub fn section(self) -> String {
+        match self {
+            Target::MULTI_SCALE => "baseline_tuned".into(),
+            Target::SEQUENTIAL => "sequential_tuned".into(),
+            t => format!("tuned.{}", t.study_key()),
         }
     }
+
+    /// `<method>_on_<recording>` (`joint_on_sic`).
+    pub fn study_key(self) -> String {
+        format!(
+            "{}_on_{}",
+            self.method.key().replace('-', ""),
+            self.recording.arm()
+        )
+    }
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} on `{}`", self.method.key(), self.arm())
+    }
+}
+
+/// A trace of an arm's run (its measurements and the plant's truth).
+pub fn trace_of_arm(seed: i32, switching: Switching, r: &ArmResult) -> Trace {
+    r.trace(seed, switching)
 }
 
 /// A tuning knob: a positive configuration value, by its key in the `[estimator]` table.
@@ -124,9 +145,9 @@ macro_rules! knob {
 
 /// The knobs of each estimator: its initial uncertainties and random-walk intensities (and the
 /// multi-scale EKF's trust region), every one that shapes how fast and how noisily it converges.
-pub fn knobs(target: Target) -> Vec<Knob> {
-    match target {
-        Target::MultiScale => vec![
+pub fn knobs(method: Method) -> Vec<Knob> {
+    match method {
+        Method::MultiScale => vec![
             knob!("step1.r_s_std0_ohm", step1.r_s_std0_ohm),
             knob!("step2.r_t_std0_ohm", step2.r_t_std0_ohm),
             knob!("step2.tau_std0_s", step2.tau_std0_s),
@@ -141,7 +162,7 @@ pub fn knobs(target: Target) -> Vec<Knob> {
             knob!("step3.inv_q_max_soc_std", step3.inv_q_max_soc_std),
             knob!("multiscale.max_rel_step", multiscale.max_rel_step),
         ],
-        Target::Sequential => vec![
+        Method::Sequential => vec![
             knob!("step1.r_s_std0_ohm", step1.r_s_std0_ohm),
             knob!("step1.r_s_rw_ohm", step1.r_s_rw_ohm),
             knob!("step1.rc_std0_ohm", step1.rc_std0_ohm),
@@ -155,6 +176,23 @@ pub fn knobs(target: Target) -> Vec<Knob> {
             knob!("step3.soc_rw", step3.soc_rw),
             knob!("step3.v_c_rw_v", step3.v_c_rw_v),
             knob!("step3.inv_q_max_soc_std", step3.inv_q_max_soc_std),
+        ],
+        // As many knobs as the others: the measurement variance and each state's initial
+        // uncertainty and random walk.
+        Method::Joint => vec![
+            knob!("joint.r_scale", joint.r_scale),
+            knob!("joint.soc_std0", joint.soc_std0),
+            knob!("joint.r_s_std0_ohm", joint.r_s_std0_ohm),
+            knob!("joint.r_t_std0_ohm", joint.r_t_std0_ohm),
+            knob!("joint.tau_std0_s", joint.tau_std0_s),
+            knob!("joint.inv_q_std0_per_ah", joint.inv_q_std0_per_ah),
+            knob!("joint.v_c_std0_v", joint.v_c_std0_v),
+            knob!("joint.soc_rw", joint.soc_rw),
+            knob!("joint.v_c_rw_v", joint.v_c_rw_v),
+            knob!("joint.r_s_rw_ohm", joint.r_s_rw_ohm),
+            knob!("joint.r_t_rw_ohm", joint.r_t_rw_ohm),
+            knob!("joint.tau_rw_s", joint.tau_rw_s),
+            knob!("joint.inv_q_rw_per_ah", joint.inv_q_rw_per_ah),
         ],
     }
 }
@@ -208,32 +246,29 @@ impl Rms {
 }
 
 fn replay_one(
-    target: Target,
+    method: Method,
     cfg: &EstimatorConfig,
     trace: &Trace,
 ) -> Result<Score, EstimationError> {
-    let mut cfg = cfg.clone();
-    cfg.sequencer.switching = trace.switching;
-    let mut est: Box<dyn Estimator> = match target {
-        Target::MultiScale => Box::new(MultiScaleEkf::new(&cfg)?),
-        Target::Sequential => Box::new(SequentialEstimator::new(cfg)?),
-    };
+    let est = replay(method, cfg, trace)?;
+    let w = StepWindows::of_trace(trace).ok_or(EstimationError::Config {
+        name: "sequencer.switching",
+        value: f64::NAN,
+        rule: "fixed durations in a tuning trace",
+    })?;
     let mut rms = [Rms::default(); 5];
-    for s in &trace.samples {
-        est.update(&s.m)?;
-        let e: Estimates = est.estimates();
-        let window = |step: EstimatorStep| target == Target::MultiScale || e.step == step;
-        if window(EstimatorStep::Step1Resistance) {
-            rms[0].push(e.r_s_hat, s.r_s);
-        }
-        if window(EstimatorStep::Step2RcPair) {
-            rms[1].push(e.r_t_hat, s.r_t);
-            rms[2].push(e.tau_hat, s.tau);
-        }
-        if window(EstimatorStep::Step3SocCapacity) {
-            rms[3].push(e.q_hat_ah, s.q_ah);
-            rms[4].push(e.soc_hat, s.soc);
-        }
+    for (e, s) in est.iter().zip(&trace.samples) {
+        let t = s.m.t;
+        let mut push = |k: usize, w: Span, x: f64, truth: f64| {
+            if w.contains(t) {
+                rms[k].push(x, truth);
+            }
+        };
+        push(0, w.rs, e.r_s_hat, s.r_s);
+        push(1, w.rc, e.r_t_hat, s.r_t);
+        push(2, w.rc, e.tau_hat, s.tau);
+        push(3, w.soc, e.q_hat_ah, s.q_ah);
+        push(4, w.soc, e.soc_hat, s.soc);
     }
     let [r_s, r_t, tau, q, soc] = rms.map(|r| r.value());
     Ok(Score {
@@ -249,7 +284,7 @@ fn replay_one(
 pub fn score(target: Target, cfg: &EstimatorConfig, traces: &[Trace]) -> Score {
     let mut sum = Score::default();
     for trace in traces {
-        let Ok(s) = replay_one(target, cfg, trace) else {
+        let Ok(s) = replay_one(target.method, cfg, trace) else {
             return Score::INFINITE;
         };
         sum.r_s += s.r_s;
@@ -268,8 +303,8 @@ pub fn score(target: Target, cfg: &EstimatorConfig, traces: &[Trace]) -> Score {
     }
 }
 
-/// Record the arm of `target` on `cfg` (the tuning scenario) for each seed.
-pub fn record(cfg: &RunConfig, target: Target, seeds: &[i32]) -> Result<Vec<Trace>, String> {
+/// Record the arm of `recording` on `cfg` (the tuning scenario) for each seed.
+pub fn record(cfg: &RunConfig, recording: Recording, seeds: &[i32]) -> Result<Vec<Trace>, String> {
     let mut traces = Vec::new();
     for &seed in seeds {
         let mut c = cfg.clone();
@@ -277,8 +312,8 @@ pub fn record(cfg: &RunConfig, target: Target, seeds: &[i32]) -> Result<Vec<Trac
         let (_, specs) = arm_specs(&c)?;
         let spec = specs
             .iter()
-            .find(|s| s.name == target.arm())
-            .ok_or_else(|| format!("no arm `{}`", target.arm()))?;
+            .find(|s| s.name == recording.arm())
+            .ok_or_else(|| format!("no arm `{}`", recording.arm()))?;
         let r = run_arm(spec, |_| {});
         if let Some(e) = &r.error {
             return Err(format!(
@@ -286,7 +321,7 @@ pub fn record(cfg: &RunConfig, target: Target, seeds: &[i32]) -> Result<Vec<Trac
                 spec.name
             ));
         }
-        traces.push(Trace::from_arm(
+        traces.push(trace_of_arm(
             seed,
             spec.estimator_config.sequencer.switching,
             &r,
@@ -312,7 +347,7 @@ pub struct Tuned {
 
 /// Tune `target`'s knobs on `traces`, starting from `start`, with `budget` objective evaluations.
 pub fn tune(target: Target, start: &EstimatorConfig, traces: &[Trace], budget: usize) -> Tuned {
-    let ks = knobs(target);
+    let ks = knobs(target.method);
     let apply = |x: &[f64]| {
         let mut c = start.clone();
         for (k, v) in ks.iter().zip(x) {
@@ -362,23 +397,21 @@ fn round_sig(x: f64, digits: i32) -> f64 {
     (x * scale).round() / scale
 }
 
-/// The tuned values as a TOML section over `[estimator]`: `[baseline_tuned]` (the `baseline-tuned`
-/// arm) for the multi-scale EKF, `[sequential_tuned]` (the SIC arms) for the sequential estimator,
-/// with the procedure and the scores as comments.
+/// The tuned values as a TOML section over `[estimator]` ([`Target::section`]), with the
+/// procedure and the scores as comments.
 pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
     let mut s = String::new();
     let pct = |x: f64| 100.0 * x;
     let _ = writeln!(
         s,
-        "# `hess tune --estimator {}`: Nelder-Mead on log10 of {} knobs, {} of {} evaluations,\n\
+        "# `hess tune --estimator {} --recording {}`: Nelder-Mead on log10 of {} knobs, {} of {} \
+         evaluations,\n\
          # on the `{}` arm replayed over cycles {tuning_cycle} x seeds {:?}.\n\
          # Objective: sum of RMS relative errors (R_s, R_t, tau, Q, SoC) over their windows,\n\
          # {:.2} % before, {:.2} % after (R_s {:.2} -> {:.2}, R_t {:.2} -> {:.2}, tau {:.2} -> {:.2},\n\
          # Q {:.2} -> {:.2}, SoC {:.2} -> {:.2} %).",
-        match t.target {
-            Target::MultiScale => "multi-scale",
-            Target::Sequential => "sequential",
-        },
+        t.target.method.key(),
+        t.target.arm(),
         t.values.len(),
         t.evaluations,
         t.budget,
@@ -397,10 +430,7 @@ pub fn to_toml(t: &Tuned, tuning_cycle: &str) -> String {
         pct(t.before.soc),
         pct(t.after.soc),
     );
-    let section = match t.target {
-        Target::MultiScale => "baseline_tuned",
-        Target::Sequential => "sequential_tuned",
-    };
+    let section = t.target.section();
     let mut tables: Vec<&str> = t
         .values
         .iter()

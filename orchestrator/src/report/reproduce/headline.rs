@@ -6,18 +6,36 @@ use crate::runner::config::RunConfig;
 use crate::sweep::output::pm;
 
 use super::{Identification, Summary, fixed, paper, pct};
+use crate::estimation::Method;
+use crate::report::identification::{IdentificationStudy, StudyEntry};
+
+fn row(m: &mut String, what: &str, paper: String, ours: String, diff: String) {
+    let _ = writeln!(m, "| {what} | {paper} | {ours} | {diff} |");
+}
+
+fn points(ours: Option<f64>, paper: f64) -> String {
+    ours.map_or(String::new(), |x| format!("{:+.2} points", x - paper))
+}
 
 /// The headline table.
 pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
-    let a = |name: &str| s.arms.iter().find(|x| x.name == name);
     let _ = writeln!(m, "## Headline results\n");
     let _ = writeln!(
         m,
         "| result | paper | ours | difference |\n|---|---|---|---|"
     );
-    let row = |m: &mut String, what: &str, paper: String, ours: String, diff: String| {
-        let _ = writeln!(m, "| {what} | {paper} | {ours} | {diff} |");
-    };
+    energy_rows(m, s);
+    identification_rows(m, cfg, s);
+    convergence_rows(m, s);
+    unmet_and_injection_rows(m, s);
+    if let Some(st) = &s.study {
+        study_note(m, st);
+    }
+}
+
+/// Energies per controller, their increase, and what the injection alone costs.
+fn energy_rows(m: &mut String, s: &Summary) {
+    let a = |name: &str| s.arms.iter().find(|x| x.name == name);
     for (what, name, paper_kj) in [
         (
             "HESS energy, MPC− (kJ, one cycle)",
@@ -51,9 +69,6 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
         };
         row(m, what, format!("{paper_kj:.2}"), ours, diff);
     }
-    let points = |ours: Option<f64>, paper: f64| {
-        ours.map_or(String::new(), |x| format!("{:+.2} points", x - paper))
-    };
     for (what, key, v, paper) in [
         (
             "energy increase MPC+ 0.5 Hz vs MPC−",
@@ -96,6 +111,10 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
             String::new(),
         );
     }
+}
+
+/// R_s and SoC errors of the closed-loop arms, and the headline reduction.
+fn identification_rows(m: &mut String, cfg: &RunConfig, s: &Summary) {
     let rel = |ours: Option<f64>, paper: f64| ours.map_or(String::new(), |x| pct(x, paper));
     row(
         m,
@@ -121,6 +140,28 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
             s.show("baseline_tuned.rs_rms_mohm", t.rs_rms_mohm, fixed(2)),
             String::new(),
         );
+    }
+    reduction_row(m, cfg, s);
+    soc_rows(m, s);
+}
+
+/// The R_s RMS error reduction against the strongest MPC− estimator of the identification study
+/// (named), else against the best closed-loop baseline.
+fn reduction_row(m: &mut String, cfg: &RunConfig, s: &Summary) {
+    if let Some(b) = s.study.as_ref().and_then(|st| st.best_mpc_minus.as_ref()) {
+        let n = b.rs_rms_reduction_percent.n;
+        row(
+            m,
+            &format!(
+                "R_s RMS error reduction, MPC+ + sequential vs the strongest MPC− estimator ({}{})",
+                b.estimator,
+                if b.tuned { ", tuned" } else { ", as described" }
+            ),
+            "47.4 % (vs the multi-scale EKF)".into(),
+            format!("{} % ({n} seeds)", pm(&b.rs_rms_reduction_percent, 1)),
+            points(Some(b.rs_rms_reduction_percent.mean), 47.4),
+        );
+        return;
     }
     // Against the best baseline we have (the tuned one where the configuration has it), over
     // seeds where the run has them.
@@ -158,6 +199,9 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
         over,
         points(reduction, 47.4),
     );
+}
+
+fn soc_rows(m: &mut String, s: &Summary) {
     let soc = |arm: &str, id: &Identification| {
         let fin = s.show(&format!("{arm}.soc_final_error"), id.soc_final_error, |x| {
             format!("{:.2} % (final)", 100.0 * x.abs())
@@ -194,6 +238,9 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
         soc("sic", &s.sic),
         String::new(),
     );
+}
+
+fn convergence_rows(m: &mut String, s: &Summary) {
     // Convergence, one definition for every arm: within ±5 % of the truth for good, from the
     // start of the parameter's window (the sequencer's own test, which decides the switch in
     // `convergence` mode, is in the step-times section).
@@ -250,6 +297,10 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
             String::new(),
         );
     }
+}
+
+fn unmet_and_injection_rows(m: &mut String, s: &Summary) {
+    let a = |name: &str| s.arms.iter().find(|x| x.name == name);
     for name in [
         "mpc-minus",
         "mpc-plus-0.5hz",
@@ -306,6 +357,51 @@ pub(super) fn headline_section(m: &mut String, cfg: &RunConfig, s: &Summary) {
             format!("present (Fig. {fig})"),
             ours,
             String::new(),
+        );
+    }
+}
+
+/// Below the table: what the identification study says of the headline, in words.
+fn study_note(m: &mut String, st: &IdentificationStudy) {
+    let mean = |data: &str, method: Method, f: fn(&StudyEntry) -> f64| {
+        [false, true]
+            .into_iter()
+            .filter_map(|tuned| st.entry(data, method, tuned).map(f))
+            .filter(|x| x.is_finite())
+            .reduce(f64::min)
+    };
+    let rt = |e: &StudyEntry| e.rt_rms_mohm.mean;
+    let tau = |e: &StudyEntry| e.tau_rms_s.mean;
+    let soc = |e: &StudyEntry| e.soc_rms_percent.mean;
+    let rs = |e: &StudyEntry| e.rs_rms_mohm.mean;
+    let mut behind = Vec::new();
+    for (what, f, unit) in [
+        ("R_s", rs as fn(&StudyEntry) -> f64, "mΩ"),
+        ("R_t", rt, "mΩ"),
+        ("τ", tau, "s"),
+        ("SoC", soc, "%"),
+    ] {
+        if let (Some(seq), Some(joint)) = (
+            mean("sic", Method::Sequential, f),
+            mean("sic", Method::Joint, f),
+        ) && joint < seq
+        {
+            behind.push(format!("{what} {seq:.3} vs {joint:.3} {unit}"));
+        }
+    }
+    let _ = writeln!(
+        m,
+        "\nThe reduction above mixes two things, which the section \"What the injection buys, and \
+         what the estimator buys\" separates: the injected current (MPC+ data) and the estimator. \
+         It is taken against the strongest estimator on the MPC− recording, not the paper's \
+         multi-scale EKF."
+    );
+    if !behind.is_empty() {
+        let _ = writeln!(
+            m,
+            "On the same SIC recording the paper's sequential algorithm stays behind a joint EKF \
+             (best tuning of each, RMS errors over their windows): {}.",
+            behind.join(", ")
         );
     }
 }
