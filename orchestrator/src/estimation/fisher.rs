@@ -134,6 +134,13 @@ impl Information {
         Some(DMatrix::from_fn(n, n, |a, b| inv[(a, b)] / (d[a] * d[b])))
     }
 
+    /// The bound on `R_s` alone (mΩ), every other parameter and initial state known: what an
+    /// estimator that knows the rest of the cell could reach.
+    pub fn rs_alone_mohm(&self) -> Option<f64> {
+        self.covariance(&[R_S])
+            .map(|c| 1e3 * c[(0, 0)].max(0.0).sqrt())
+    }
+
     /// The bound of every estimate with all of `θ` unknown.
     pub fn bound(&self) -> Bound {
         let all = [R_S, R_T, TAU, Q, SOC0, V_C0];

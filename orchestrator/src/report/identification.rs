@@ -103,6 +103,8 @@ pub struct WindowBound {
     /// From the recording's start to the window's end: the bound for an estimator that has seen
     /// everything up to then (what a final error is compared with).
     pub from_start: Bound,
+    /// From the start, on R_s alone with the rest of the cell known (mΩ).
+    pub rs_rest_known_mohm: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -332,6 +334,7 @@ fn information_bounds(cfg: &RunConfig, recordings: &[SeedRecordings]) -> Vec<Win
             };
             let mut alone = Vec::new();
             let mut from_start = Vec::new();
+            let mut rs_known = Vec::new();
             for rec in recordings {
                 let Some((_, trace)) = rec.traces.iter().find(|(r, _)| *r == recording) else {
                     continue;
@@ -342,7 +345,9 @@ fn information_bounds(cfg: &RunConfig, recordings: &[SeedRecordings]) -> Vec<Win
                     to_s: span.to_s,
                 };
                 alone.push(fisher::information(&model, trace, span, sigma, held).bound());
-                from_start.push(fisher::information(&model, trace, start, sigma, held).bound());
+                let info = fisher::information(&model, trace, start, sigma, held);
+                from_start.push(info.bound());
+                rs_known.extend(info.rs_alone_mohm());
             }
             let Some(first) = recordings.first() else {
                 continue;
@@ -353,6 +358,8 @@ fn information_bounds(cfg: &RunConfig, recordings: &[SeedRecordings]) -> Vec<Win
                 span: span_of(&first.windows),
                 window_alone: mean_bound(&alone),
                 from_start: mean_bound(&from_start),
+                rs_rest_known_mohm: (!rs_known.is_empty())
+                    .then(|| rs_known.iter().sum::<f64>() / rs_known.len() as f64),
             });
         }
     }

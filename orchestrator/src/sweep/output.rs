@@ -35,6 +35,7 @@ struct SummaryRow {
     r_s_final_error_mohm_mean: f64,
     r_s_final_error_mohm_std: f64,
     r_s_bound_mohm_mean: f64,
+    r_s_bound_alone_mohm_mean: f64,
     loss_kj_mean: f64,
     loss_kj_ci95: f64,
     internal_kj_mean: f64,
@@ -62,6 +63,7 @@ fn summary_csv(s: &SweepSummary) -> Result<String, String> {
             r_s_final_error_mohm_mean: p.r_s_final_error_mohm.mean,
             r_s_final_error_mohm_std: p.r_s_final_error_mohm.std,
             r_s_bound_mohm_mean: p.r_s_bound_mohm.mean,
+            r_s_bound_alone_mohm_mean: p.r_s_bound_alone_mohm.mean,
             loss_kj_mean: p.loss_kj.mean,
             loss_kj_ci95: p.loss_kj.ci95,
             internal_kj_mean: p.internal_kj.mean,
@@ -142,11 +144,15 @@ fn equal_terms(s: &SweepSummary, noise: f64) -> Option<String> {
 
 /// The Cramér–Rao bound on R_s and the spread across seeds as a multiple of it.
 fn bound_text(p: &PointSummary) -> String {
-    let b = p.r_s_bound_mohm.mean;
+    let (b, alone) = (p.r_s_bound_mohm.mean, p.r_s_bound_alone_mohm.mean);
     let spread = p.r_s_final_error_mohm.std;
     match (b.is_finite(), spread.is_finite()) {
-        (true, true) => format!("{b:.4} (spread {:.1}×)", spread / b),
-        (true, false) => format!("{b:.4}"),
+        (true, true) => format!(
+            "{b:.4} / {alone:.4} (spread {:.1}× / {:.1}×)",
+            spread / b,
+            spread / alone
+        ),
+        (true, false) => format!("{b:.4} / {alone:.4}"),
         _ => "— (singular: the run has no data on R_s)".into(),
     }
 }
@@ -212,15 +218,15 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
          and over its second half; the final error and its standard deviation across seeds (the \
          spread the sensor noise leaves in the estimate) beside the Cramér–Rao bound (the \
          standard deviation of any unbiased R_s estimate from the run's cell current and \
-         σ, every cell parameter and initial state unknown; `estimation/fisher.rs`), and that spread \
-         as a multiple of it; energy loss and internal energy from the FMU's meters; the \
+         σ, every cell parameter and initial state unknown, and with the rest of the cell known; \
+         `estimation/fisher.rs`), and that spread as a multiple of each; energy loss and internal energy from the FMU's meters; the \
          0.5 Hz line is the measured amplitude in the battery current.\n"
     );
     for &noise in &s.noise_levels {
         let _ = writeln!(md, "### {:.0} % noise\n", 100.0 * noise);
         let _ = writeln!(
             md,
-            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | R_s final error (mΩ) | its std across seeds (mΩ) | Cramér–Rao bound on R_s (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
+            "| point | R_s RMS (mΩ) | R_s RMS 2nd half (mΩ) | R_s final error (mΩ) | its std across seeds (mΩ) | Cramér–Rao bound on R_s, all unknown / the rest known (mΩ) | loss (kJ) | internal (kJ) | unmet (kJ) | 0.5 Hz line (A) | runs |"
         );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
         for p in s.points.iter().filter(|p| p.noise_level == noise) {

@@ -48,6 +48,8 @@ pub struct RunRow {
     /// estimate from the run's cell current and its σ, every cell parameter and initial state
     /// unknown (NaN where singular). The estimator's spread across seeds is compared with it.
     pub r_s_bound_mohm: f64,
+    /// The same on R_s alone, the rest of the cell known (mΩ).
+    pub r_s_bound_alone_mohm: f64,
     /// Amplitude of the 0.5 Hz line in the battery current (A): the injection really applied
     /// (NaN for MPC−).
     pub line_0p5hz_a: f64,
@@ -76,6 +78,8 @@ impl RunRow {
         };
         let rs = |x: &Sample| (x.r_s_hat, x.r_s_cell);
         let energy = metrics::energy(r);
+        let info = information(r, noise_std_v, estimator);
+        let (bound, bound_alone) = (info.bound(), info.rs_alone_mohm());
         // MPC− samples at 1 s, where 0.5 Hz is the Nyquist frequency: no line to speak of.
         let (r_t_rms_mohm, tau_rms_s, line_0p5hz_a) = match run.kind {
             RunKind::MpcMinus => (
@@ -107,7 +111,8 @@ impl RunRow {
             r_s_final_error_mohm: 1e3 * metrics::final_error(s, whole, rs),
             r_t_rms_mohm,
             tau_rms_s,
-            r_s_bound_mohm: r_s_bound_mohm(r, noise_std_v, estimator),
+            r_s_bound_mohm: bound.rs_mohm.unwrap_or(f64::NAN),
+            r_s_bound_alone_mohm: bound_alone.unwrap_or(f64::NAN),
             line_0p5hz_a,
             fallbacks: metrics::solver(r).fallbacks,
             error: r.error.clone().unwrap_or_default(),
@@ -119,8 +124,8 @@ impl RunRow {
     }
 }
 
-/// The bound on R_s from the whole run (see [`RunRow::r_s_bound_mohm`]).
-fn r_s_bound_mohm(r: &ArmResult, sigma: f64, estimator: &EstimatorConfig) -> f64 {
+/// The information of the whole run (see [`RunRow::r_s_bound_mohm`]).
+fn information(r: &ArmResult, sigma: f64, estimator: &EstimatorConfig) -> fisher::Information {
     let model = CellModel {
         ocv: estimator.model.ocv,
         eta: estimator.model.eta,
@@ -132,7 +137,4 @@ fn r_s_bound_mohm(r: &ArmResult, sigma: f64, estimator: &EstimatorConfig) -> f64
     };
     let held = estimator.model.current_held_before;
     fisher::information(&model, &trace, all, sigma, held)
-        .bound()
-        .rs_mohm
-        .unwrap_or(f64::NAN)
 }

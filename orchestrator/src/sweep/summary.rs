@@ -33,6 +33,7 @@ pub struct PointSummary {
     /// The information bound on R_s (mΩ), mean over the seeds: what the final error's spread
     /// across seeds is compared with.
     pub r_s_bound_mohm: MeanCi,
+    pub r_s_bound_alone_mohm: MeanCi,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -91,6 +92,7 @@ fn point(noise_level: f64, kind: RunKind, i_ex_a: f64, rows: &[&RunRow]) -> Poin
         r_t_rms_mohm: m(|r| r.r_t_rms_mohm),
         tau_rms_s: m(|r| r.tau_rms_s),
         r_s_bound_mohm: m(|r| r.r_s_bound_mohm),
+        r_s_bound_alone_mohm: m(|r| r.r_s_bound_alone_mohm),
     }
 }
 

@@ -224,7 +224,8 @@ fn bound_tables(m: &mut String, st: &IdentificationStudy) {
          sensitivities of the estimators' own cell model over each recording's actual cell current, \
          the configured sensor σ; mean over the seeds). *Window alone*: that window's samples, \
          every parameter unknown; *from the start*: every sample up to the window's end (what an \
-         estimator's final error at that point is compared with). SoC: at the window's end.\n\n\
+         estimator's final error at that point is compared with); *R_s alone*: from the start, \
+         the rest of the cell known. SoC: at the window's end.\n\n\
          | recording | window | data | R_s (mΩ) | R_t (mΩ) | τ (s) | Q (Ah) | SoC (%) |\n\
          |---|---|---|---|---|---|---|---|"
     );
@@ -243,6 +244,13 @@ fn bound_tables(m: &mut String, st: &IdentificationStudy) {
                 bound_row(bound)
             );
         }
+        let _ = writeln!(
+            m,
+            "| {} | {} | R_s alone | {} | | | | |",
+            recording(b.data),
+            b.window,
+            opt(b.rs_rest_known_mohm, 4)
+        );
     }
     let _ = writeln!(
         m,
