@@ -252,7 +252,10 @@ pub fn markdown(s: &SweepSummary, figure_names: &[String]) -> String {
             knee_text(k.knee_i_ex_a),
             knee_text(k.knee_vs_i_ex_a),
             knee_text(k.knee_second_half_i_ex_a),
-            knee_text(k.knee_bound_i_ex_a),
+            k.knee_bound_i_ex_a
+                .map_or("none (flat: the bound hardly moves)".into(), |v| format!(
+                    "{v} A"
+                )),
             100.0 * k.seed_agreement
         );
     }

@@ -12,6 +12,9 @@ pub const KNEE_METHOD: &str = "both axes of the curve of seed means (energy loss
 scaled to [0, 1]; the knee is the interior point farthest from the chord between the end points";
 
 /// One point of a trade-off curve: the seeds' mean and 95 % interval of each number.
+/// Below this relative range along the curve the bound is flat and has no knee.
+pub const MIN_BOUND_RANGE: f64 = 0.05;
+
 #[derive(Debug, Clone, Serialize)]
 pub struct PointSummary {
     pub noise_level: f64,
@@ -148,12 +151,20 @@ pub fn summarize(m: &Merged) -> SweepSummary {
                 .map(|p| (p.loss_kj.mean, p.r_s_rms_second_half_mohm.mean))
                 .collect::<Vec<_>>(),
         ));
-        let knee_bound_i_ex_a = at(chord_knee(
-            &curve
-                .iter()
-                .map(|p| (p.loss_kj.mean, p.r_s_bound_mohm.mean))
-                .collect::<Vec<_>>(),
-        ));
+        // A flat bound has no knee to speak of (after scaling to [0, 1] any wiggle would be one):
+        // on a drive cycle the drive's own current carries nearly all the information.
+        let bound: Vec<(f64, f64)> = curve
+            .iter()
+            .map(|p| (p.loss_kj.mean, p.r_s_bound_mohm.mean))
+            .collect();
+        let (lo, hi) = bound.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
+        let knee_bound_i_ex_a = if hi > 0.0 && (hi - lo) / hi >= MIN_BOUND_RANGE {
+            at(chord_knee(&bound))
+        } else {
+            None
+        };
         let knee_per_seed_i_ex_a: Vec<Option<f64>> = plan
             .seeds
             .iter()
