@@ -8,11 +8,11 @@ use clap::Args as ClapArgs;
 
 use crate::report::reproduce::{Summary, write_report};
 use crate::report::seeds;
+use crate::report::stats::pm;
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{Timing, arm_specs, run_arms_timed, write_arm};
 use crate::runner::plant::effective_parameters;
 use crate::runner::preflight;
-use crate::sweep::output::pm;
 
 #[derive(ClapArgs, Debug)]
 pub struct RunArgs {

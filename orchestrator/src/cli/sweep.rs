@@ -143,8 +143,8 @@ fn print_summary(s: &SweepSummary, wall: Option<(f64, usize)>, out: &std::path::
             "{:>6.0}% {:>12} {:>20} {:>20}",
             100.0 * p.noise_level,
             point,
-            sweep::output::pm(&p.r_s_rms_mohm, 2),
-            sweep::output::pm(&p.loss_kj, 2),
+            crate::report::stats::pm(&p.r_s_rms_mohm, 2),
+            crate::report::stats::pm(&p.loss_kj, 2),
         );
     }
     for k in &s.knees {

@@ -12,12 +12,12 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::stats::MeanCi;
 use crate::estimation::fisher::{self, Bound};
 use crate::estimation::replay::{ReplayErrors, Span, StepWindows, errors};
 use crate::estimation::{EstimatorConfig, Method, Trace, replay};
 use crate::runner::config::RunConfig;
 use crate::runner::{ArmResult, ArmSpec};
-use crate::sweep::stats::MeanCi;
 use crate::tune::{Recording, Target};
 
 /// One seed's recordings and the windows they are scored over.

@@ -6,4 +6,5 @@ pub mod plot;
 pub mod reproduce;
 pub mod seeds;
 pub mod spectrum;
+pub mod stats;
 pub mod summary;

@@ -5,11 +5,10 @@
 
 use serde::Serialize;
 
+use super::stats::{MeanCi, pm};
 use crate::runner::ArmResult;
 use crate::runner::config::RunConfig;
 use crate::runner::experiment::{arm_specs, run_arms};
-use crate::sweep::output::pm;
-use crate::sweep::stats::MeanCi;
 
 use super::identification::{SeedRecordings, recordings_of};
 use super::metrics;

@@ -9,7 +9,7 @@
 //! | `execute.rs` | a shard on a rayon pool with a progress bar |
 //! | `row.rs` | one run's numbers (energies, R_s RMS errors) |
 //! | `partial.rs` | partial result files and their merge |
-//! | `stats.rs`, `knee.rs`, `summary.rs` | mean ± 95 % over seeds, the knee per noise level |
+//! | `knee.rs`, `summary.rs` | mean ± 95 % over seeds (`report::stats`), the knee per noise level |
 //! | `output.rs`, `figures.rs` | CSV, JSON, Markdown and PNG outputs |
 //!
 //! A whole run and a sharded run take the same path: rows → partial (serialised) → merge →
@@ -23,7 +23,6 @@ pub mod knee;
 pub mod output;
 pub mod partial;
 pub mod row;
-pub mod stats;
 pub mod summary;
 
 use std::path::{Path, PathBuf};

@@ -10,8 +10,8 @@ use serde::Serialize;
 use super::figures;
 use super::grid::RunKind;
 use super::partial::{Merged, rows_to_csv};
-use super::stats::MeanCi;
 use super::summary::{PointSummary, SweepSummary, summarize};
+use crate::report::stats::{MeanCi, pm};
 
 /// Marks the sweep's section in `report.md`, so that a new sweep replaces it.
 const BEGIN: &str = "<!-- hess sweep: begin -->";
@@ -77,15 +77,6 @@ fn summary_csv(s: &SweepSummary) -> Result<String, String> {
         .map_err(|e| e.to_string())?;
     }
     String::from_utf8(w.into_inner().map_err(|e| e.to_string())?).map_err(|e| e.to_string())
-}
-
-/// `mean ± interval`; one seed gives no interval and says so, no seed gives no number.
-pub fn pm(m: &MeanCi, digits: usize) -> String {
-    match m.n {
-        0 => "no data (every run stopped before it)".into(),
-        _ if m.ci95.is_finite() => format!("{:.d$} ± {:.d$}", m.mean, m.ci95, d = digits),
-        n => format!("{:.d$} (n = {n}, no interval)", m.mean, d = digits),
-    }
 }
 
 fn point_line(p: &PointSummary) -> String {

@@ -6,7 +6,7 @@ use super::grid::RunKind;
 use super::knee::chord_knee;
 use super::partial::Merged;
 use super::row::RunRow;
-use super::stats::MeanCi;
+use crate::report::stats::MeanCi;
 
 pub const KNEE_METHOD: &str = "both axes of the curve of seed means (energy loss, R_s RMS error) \
 scaled to [0, 1]; the knee is the interior point farthest from the chord between the end points";

@@ -2,8 +2,8 @@
 
 use std::fmt::Write as _;
 
+use crate::report::stats::pm;
 use crate::runner::config::RunConfig;
-use crate::sweep::output::pm;
 
 use super::{Identification, Summary, fixed, paper, pct};
 use crate::estimation::Method;

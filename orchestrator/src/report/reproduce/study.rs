@@ -6,8 +6,7 @@ use std::fmt::Write as _;
 use crate::estimation::Method;
 use crate::estimation::fisher::Bound;
 use crate::report::identification::{IdentificationStudy, StudyEntry};
-use crate::sweep::output::pm;
-use crate::sweep::stats::MeanCi;
+use crate::report::stats::{MeanCi, pm};
 
 fn label(e: &StudyEntry) -> String {
     let name = match e.estimator {

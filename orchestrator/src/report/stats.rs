@@ -1,4 +1,5 @@
-//! Mean and 95 % confidence interval over seeds, from Student's t distribution.
+//! Mean and 95 % confidence interval over seeds, from Student's t distribution, and how the
+//! reports write it. Used by the report and by the sweep above it.
 
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +92,15 @@ pub fn t_975(df: usize) -> f64 {
                 + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * n * n)
                 + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * n * n * n)
         }
+    }
+}
+
+/// `mean ± interval`; one seed gives no interval and says so, no seed gives no number.
+pub fn pm(m: &MeanCi, digits: usize) -> String {
+    match m.n {
+        0 => "no data (every run stopped before it)".into(),
+        _ if m.ci95.is_finite() => format!("{:.d$} ± {:.d$}", m.mean, m.ci95, d = digits),
+        n => format!("{:.d$} (n = {n}, no interval)", m.mean, d = digits),
     }
 }
 
