@@ -313,5 +313,14 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
             );
         }
     }
+    if let Some(b) = s.study.as_ref().and_then(|st| st.best_mpc_minus.as_ref()) {
+        println!(
+            "identification study: the strongest MPC− estimator is the {} ({}); SIC reduces the R_s RMS \
+             error by {} % against it (report: \"What the injection buys, and what the estimator buys\")",
+            b.estimator,
+            if b.tuned { "tuned" } else { "as described" },
+            pm(&b.rs_rms_reduction_percent, 1)
+        );
+    }
     println!("report: {}", out.join("report.md").display());
 }
