@@ -18,12 +18,13 @@
 //! time but returns the samples recorded so far (fmpy raises and loses them); an fmi2Discard
 //! without the FMU asking to terminate stops the run too (fmpy would retry the same step).
 
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 
 use thiserror::Error;
 
-use super::csv_format::{python_bool, python_float, quoted};
+use super::csv_format::{push_python_float, python_bool, quoted};
 use super::fmu::{Fmu, FmuError};
 use super::input::{InputSchedule, InputTable, isclose};
 use super::instance::{Instance, InstanceError, Value};
@@ -225,20 +226,20 @@ impl SimulationResult {
         let mut line = String::new();
         for s in &self.samples {
             line.clear();
-            line.push_str(&python_float(s.time));
+            push_python_float(&mut line, s.time);
             for &x in &s.real {
                 line.push(',');
-                line.push_str(&python_float(x));
+                push_python_float(&mut line, x);
             }
             for &x in &s.integer {
-                line.push(',');
-                line.push_str(&x.to_string());
+                let _ = write!(line, ",{x}");
             }
             for &x in &s.boolean {
                 line.push(',');
                 line.push_str(python_bool(x));
             }
-            writeln!(out, "{line}")?;
+            line.push('\n');
+            out.write_all(line.as_bytes())?;
         }
         Ok(())
     }
