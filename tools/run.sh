@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
-# What packaging needs on a fresh clone: zig, cargo-zigbuild, binutils.
+# What packaging needs on a fresh clone: zig, cargo-zigbuild, binutils; for the win64 and darwin64
+# binaries Debian's Rust with the std sources, mingw-w64 and LLVM (tools/setup.sh).
 tools/setup.sh --packaging
 cargo xtask package-fmu
 cargo build --release -p orchestrator --bin hess

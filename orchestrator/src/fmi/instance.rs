@@ -124,17 +124,41 @@ impl std::fmt::Debug for Instance {
 }
 
 /// `file:///…` URI of a folder, percent-encoded as Python's `pathlib.Path.as_uri` does.
+#[cfg(unix)]
 pub fn file_uri(path: &Path) -> String {
     use std::os::unix::ffi::OsStrExt;
     let mut uri = String::from("file://");
-    for &b in path.as_os_str().as_bytes() {
+    push_encoded(&mut uri, path.as_os_str().as_bytes());
+    uri
+}
+
+/// `file:///C:/…` URI of a folder, percent-encoded as Python's `pathlib.Path.as_uri` does on
+/// Windows (the drive as it is, `\` as `/`, the rest UTF-8 and percent-encoded).
+#[cfg(windows)]
+pub fn file_uri(path: &Path) -> String {
+    let text = path.to_string_lossy().replace('\\', "/");
+    // `\\?\C:\…` (a verbatim path, as canonicalize returns) is `C:/…`.
+    let text = text.strip_prefix("//?/").unwrap_or(&text);
+    let mut uri = String::from("file:///");
+    let bytes = text.as_bytes();
+    let rest = if bytes.len() >= 2 && bytes[1] == b':' {
+        uri.push_str(&text[..2]);
+        &bytes[2..]
+    } else {
+        bytes
+    };
+    push_encoded(&mut uri, rest);
+    uri
+}
+
+fn push_encoded(uri: &mut String, bytes: &[u8]) {
+    for &b in bytes {
         if b.is_ascii_alphanumeric() || b"/-._~".contains(&b) {
             uri.push(b as char);
         } else {
             uri.push_str(&format!("%{b:02X}"));
         }
     }
-    uri
 }
 
 impl Instance {

@@ -1,13 +1,27 @@
-//! The FMU's shared library: `binaries/linux64/<modelIdentifier>.so`, opened with libloading,
-//! with every FMI 2.0 common and Co-Simulation function resolved up front as the bindgen
-//! function-pointer types of `fmi2-sys`. Resolving everything at load time turns a missing
-//! export into one clear error instead of a failure in the middle of a run.
+//! The FMU's shared library: `binaries/<platform>/<modelIdentifier>.<ext>` for the OS the
+//! importer runs on ([`PLATFORM_FOLDER`], [`BINARY_EXTENSION`]: `linux64`/`.so` on Linux,
+//! `win64`/`.dll` on Windows, `darwin64`/`.dylib` on macOS), opened with libloading, with every
+//! FMI 2.0 common and Co-Simulation function resolved up front as the bindgen function-pointer
+//! types of `fmi2-sys`. Resolving everything at load time turns a missing export into one clear
+//! error instead of a failure in the middle of a run.
 
 use std::path::{Path, PathBuf};
 
 use fmi2_sys::*;
-use libloading::os::unix::{Library as DlLibrary, RTLD_LOCAL, RTLD_NOW};
+use libloading::Library as DlLibrary;
 use thiserror::Error;
+
+/// The FMI 2.0 platform folder under `binaries/` of the OS this importer runs on.
+#[cfg(windows)]
+pub const PLATFORM_FOLDER: &str = "win64";
+/// The FMI 2.0 platform folder under `binaries/` of the OS this importer runs on.
+#[cfg(target_os = "macos")]
+pub const PLATFORM_FOLDER: &str = "darwin64";
+/// The FMI 2.0 platform folder under `binaries/` of the OS this importer runs on.
+#[cfg(not(any(windows, target_os = "macos")))]
+pub const PLATFORM_FOLDER: &str = "linux64";
+/// The shared library's extension on the OS this importer runs on.
+pub const BINARY_EXTENSION: &str = std::env::consts::DLL_EXTENSION;
 
 #[derive(Debug, Error)]
 pub enum LibraryError {
@@ -120,11 +134,11 @@ impl Library {
     pub fn binary_path(fmu_root: &Path, model_identifier: &str) -> PathBuf {
         fmu_root
             .join("binaries")
-            .join("linux64")
-            .join(format!("{model_identifier}.so"))
+            .join(PLATFORM_FOLDER)
+            .join(format!("{model_identifier}.{BINARY_EXTENSION}"))
     }
 
-    /// Load `binaries/linux64/<model_identifier>.so` of an unpacked FMU.
+    /// Load `binaries/<platform>/<model_identifier>.<ext>` of an unpacked FMU.
     pub fn load(fmu_root: &Path, model_identifier: &str) -> Result<Self, LibraryError> {
         let path = Self::binary_path(fmu_root, model_identifier);
         if !path.is_file() {
@@ -138,17 +152,12 @@ impl Library {
 
     /// Load a shared library at `path` and resolve all FMI 2.0 CS functions.
     pub fn load_path(path: &Path) -> Result<Self, LibraryError> {
-        // RTLD_NOW as Python's ctypes (so fmpy) does: unresolved references fail here, not
-        // later; RTLD_LOCAL so two FMUs exporting the same names do not interfere.
         // SAFETY: loading runs the library's initialisers; an FMU is trusted code once the
         // user asks to simulate it, exactly as for any other importer.
-        let handle =
-            unsafe { DlLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| {
-                LibraryError::Load {
-                    path: path.to_owned(),
-                    message: with_sources(&e),
-                }
-            })?;
+        let handle = unsafe { open(path) }.map_err(|e| LibraryError::Load {
+            path: path.to_owned(),
+            message: with_sources(&e),
+        })?;
         let functions = resolve(&handle, path)?;
         Ok(Self {
             functions,
@@ -164,6 +173,30 @@ impl Library {
     pub fn path(&self) -> &Path {
         &self.path
     }
+}
+
+/// `dlopen` with RTLD_NOW as Python's ctypes (so fmpy) does: unresolved references fail here,
+/// not later; RTLD_LOCAL so two FMUs exporting the same names do not interfere.
+///
+/// # Safety
+/// Runs the library's initialisers.
+#[cfg(unix)]
+unsafe fn open(path: &Path) -> Result<DlLibrary, libloading::Error> {
+    use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+    // SAFETY: as the caller's.
+    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map(DlLibrary::from)
+}
+
+/// `LoadLibraryExW` with LOAD_WITH_ALTERED_SEARCH_PATH: DLLs the binary needs are looked for
+/// beside it first (what FMI 2.0 asks of an importer on Windows).
+///
+/// # Safety
+/// Runs the library's initialisers.
+#[cfg(windows)]
+unsafe fn open(path: &Path) -> Result<DlLibrary, libloading::Error> {
+    use libloading::os::windows::{LOAD_WITH_ALTERED_SEARCH_PATH, Library};
+    // SAFETY: as the caller's.
+    unsafe { Library::load_with_flags(path, LOAD_WITH_ALTERED_SEARCH_PATH) }.map(DlLibrary::from)
 }
 
 /// An error and its chain of causes ("dlopen failed: libfoo.so: cannot open shared object…").

@@ -1,7 +1,8 @@
 //! Tasks of the controller FMU and the system (kept apart from the plant's tasks in `main.rs`):
 //! - `model-description [--check]` also writes (or checks)
 //!   `modelDescription/HessController/modelDescription.xml` from the controller's variable table;
-//! - `package-controller-fmu [--out PATH]`: `target/fmu/HessController.fmu`;
+//! - `package-controller-fmu [--platforms LIST] [--out PATH]`: `target/fmu/HessController.fmu`,
+//!   with a binary per platform folder as the plant's (`platforms.rs`);
 //! - `package-ssp [--out PATH]`: `target/fmu/HessSystem.ssp` (both FMUs under `resources/`,
 //!   `SystemStructure.ssd` generated from both variable tables; see `ssp.rs`).
 
@@ -10,6 +11,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const MODEL_IDENTIFIER: &str = "HessController";
+const PACKAGE: &str = "fmu-controller";
+const LIB_NAME: &str = "hess_controller";
 
 /// Output of `hess-controller-describe <what>` (built from the controller's variable table).
 pub fn describe(what: &str) -> Result<String, String> {
@@ -38,6 +41,7 @@ pub fn describe(what: &str) -> Result<String, String> {
     String::from_utf8(out.stdout).map_err(|e| format!("hess-controller-describe {what}: {e}"))
 }
 
+use crate::platforms::{self, Platform};
 use crate::root;
 
 fn committed_path() -> PathBuf {
@@ -86,26 +90,28 @@ pub fn write_zip(out: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String
     Ok(())
 }
 
-pub fn package_controller_fmu(out: &Path) -> Result<(), String> {
+pub fn package_controller_fmu(out: &Path, platforms: &[Platform]) -> Result<(), String> {
     model_description(true)?;
-    // The portable, stripped build, as the plant's (debug info beside the FMU).
-    let debug = out.with_file_name(format!("{MODEL_IDENTIFIER}.so.debug"));
-    let binary = crate::portable_binary("fmu-controller", "hess_controller", &debug)?;
-    write_zip(
-        out,
-        &[
-            (
-                "modelDescription.xml".into(),
-                describe("model-description")?.into_bytes(),
-            ),
-            (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary),
-            (
-                "documentation/index.html".into(),
-                describe("documentation")?.into_bytes(),
-            ),
-        ],
-    )?;
-    println!("wrote {}", out.display());
+    let mut entries = vec![(
+        "modelDescription.xml".to_string(),
+        describe("model-description")?.into_bytes(),
+    )];
+    if platforms.contains(&Platform::Linux64) {
+        // The portable, stripped build, as the plant's (debug info beside the FMU).
+        let debug = out.with_file_name(format!("{MODEL_IDENTIFIER}.so.debug"));
+        let binary = crate::portable_binary(PACKAGE, LIB_NAME, &debug)?;
+        entries.push((format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary));
+    }
+    for &p in platforms.iter().filter(|&&p| p != Platform::Linux64) {
+        entries.push(crate::cross_binary(p, PACKAGE, LIB_NAME, MODEL_IDENTIFIER)?);
+    }
+    entries.push((
+        "documentation/index.html".into(),
+        describe("documentation")?.into_bytes(),
+    ));
+    write_zip(out, &entries)?;
+    let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    println!("wrote {} ({size} bytes)", out.display());
     Ok(())
 }
 
@@ -119,7 +125,10 @@ pub fn run(task: &str, args: &[String]) -> Result<(), String> {
             .unwrap_or_else(|| root().join(default))
     };
     match task {
-        "package-controller-fmu" => package_controller_fmu(&out("target/fmu/HessController.fmu")),
+        "package-controller-fmu" => package_controller_fmu(
+            &out("target/fmu/HessController.fmu"),
+            &crate::platforms_arg(args, platforms::ALL)?,
+        ),
         _ => crate::ssp::package_ssp(&out("target/fmu/HessSystem.ssp")),
     }
 }

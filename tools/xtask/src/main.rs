@@ -1,16 +1,22 @@
 //! `cargo xtask <task>`:
 //! - `model-description [--check]`: write each FMU's committed `modelDescription.xml` from its
 //!   variable table (or fail if a committed file differs);
-//! - `package-fmu [--native] [--out-dir DIR | --out PATH]`: build every FMU crate of [`FMUS`] in
-//!   release and write `<modelIdentifier>.fmu` (default in `target/fmu/`) with the model
-//!   description, the stripped binary and a short HTML documentation. The binary is the portable
-//!   build (`cargo zigbuild`, glibc [`GLIBC_BASELINE`] baseline); its debug info is split off to
-//!   `<modelIdentifier>.so.debug` beside the FMU. `--native` packages the host-glibc build instead
-//!   (for developers; such an FMU may not load on older distributions).
+//! - `package-fmu [--native] [--platforms LIST] [--out-dir DIR | --out PATH]`: build every FMU
+//!   crate of [`FMUS`] in release and write `<modelIdentifier>.fmu` (default in `target/fmu/`)
+//!   with the model description, one stripped binary per platform folder and a short HTML
+//!   documentation. The platforms (`platforms.rs`) are `linux64,win64,darwin64` unless `LIST`
+//!   names fewer. The linux64 binary is the portable build (`cargo zigbuild`, glibc
+//!   [`GLIBC_BASELINE`] baseline); its debug info is split off to `<modelIdentifier>.so.debug`
+//!   beside the FMU. `--native` packages the host-glibc build as linux64 instead, and only
+//!   linux64 unless `--platforms` says more (for developers; such an FMU may not load on older
+//!   distributions).
 //! - the controller FMU and the system: see `controller.rs` (`package-controller-fmu`,
 //!   `package-ssp`; `model-description` covers both FMUs).
+//! - `windows-importer`: a Windows build of `hess` (`hess.exe`, see `platforms.rs`), which the
+//!   tests run under Wine against the win64 binaries.
 
 mod controller;
+mod platforms;
 mod ssp;
 
 use std::io::Write;
@@ -21,11 +27,12 @@ use std::time::Instant;
 use hess_plant::fmi::model_description::{MODEL_IDENTIFIER, model_description_xml};
 use hess_plant::fmi::variables::{Access, VARIABLES};
 use hess_plant::physics::PlantParams;
+use platforms::Platform;
 
 /// The oldest glibc the packaged binaries must load on (RHEL/CentOS 7); zig links against the
 /// symbol versions of that release, so the binary needs nothing newer.
 const GLIBC_BASELINE: &str = "2.17";
-/// The only platform built so far (the FMU's `binaries/linux64`).
+/// The target of the FMU's `binaries/linux64` (the others: `platforms.rs`).
 const TARGET: &str = "x86_64-unknown-linux-gnu";
 
 /// One FMU crate of the workspace. A further FMU (the planned controller) is one more entry.
@@ -53,7 +60,7 @@ const FMUS: &[FmuCrate] = &[FmuCrate {
 }];
 
 #[derive(Clone, Copy, PartialEq)]
-enum Build {
+pub(crate) enum Build {
     /// `cargo zigbuild` against the glibc baseline: what users get.
     Portable,
     /// `cargo build`: linked against the build machine's glibc.
@@ -67,7 +74,7 @@ pub(crate) fn root() -> PathBuf {
         .expect("workspace root")
 }
 
-fn target_dir() -> PathBuf {
+pub(crate) fn target_dir() -> PathBuf {
     std::env::var("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|_| root().join("target"))
@@ -95,8 +102,8 @@ fn model_description(check: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// What the binary needs, for the documentation.
-fn platform_html(build: Build) -> String {
+/// What the binaries need, for the documentation.
+pub(crate) fn platform_html(build: Build, platforms: &[Platform]) -> String {
     let needs = match build {
         Build::Portable => format!(
             "Linux x86_64 with glibc {GLIBC_BASELINE} or newer (RHEL/CentOS 7 and every later \
@@ -108,10 +115,15 @@ fn platform_html(build: Build) -> String {
              (a developer build, <code>cargo xtask package-fmu --native</code>)"
             .to_string(),
     };
-    format!(
-        "<h2>Platforms</h2>\n<p>This FMU contains a binary for <code>linux64</code> only: {needs}.\n\
-         Binaries for <code>win64</code> and <code>darwin64</code> are not built yet.</p>\n"
-    )
+    let mut items = String::new();
+    for p in platforms {
+        let text = match p {
+            Platform::Linux64 => format!("<code>linux64</code>: {needs}"),
+            _ => p.requirement_html().to_string(),
+        };
+        items.push_str(&format!("<li>{text}.</li>\n"));
+    }
+    format!("<h2>Platforms</h2>\n<p>This FMU contains binaries for:</p>\n<ul>\n{items}</ul>\n")
 }
 
 fn plant_documentation_html(platform: &str) -> String {
@@ -168,7 +180,7 @@ fn plant_documentation_html(platform: &str) -> String {
 }
 
 /// Runs `cmd`, failing with `what` if it cannot start or exits non-zero.
-fn run(cmd: &mut Command, what: &str) -> Result<(), String> {
+pub(crate) fn run(cmd: &mut Command, what: &str) -> Result<(), String> {
     let status = cmd
         .status()
         .map_err(|e| format!("{what}: cannot run {:?}: {e}", cmd.get_program()))?;
@@ -277,6 +289,42 @@ fn build(cargo: &str, build: Build) -> Result<PathBuf, String> {
     })
 }
 
+/// The stripped binary of one cdylib crate for a platform other than linux64 (`platforms.rs`),
+/// as the FMU entry `binaries/<folder>/<model_identifier>.<ext>`.
+pub(crate) fn cross_binary(
+    platform: Platform,
+    package: &str,
+    lib_name: &str,
+    model_identifier: &str,
+) -> Result<(String, Vec<u8>), String> {
+    let started = Instant::now();
+    let bytes = match platform {
+        Platform::Linux64 => unreachable!("linux64 is built by `build` / `portable_binary`"),
+        Platform::Win64 => platforms::win64_binary(package, lib_name)?,
+        Platform::Darwin64 => platforms::darwin64_binary(
+            package,
+            lib_name,
+            model_identifier,
+            &cargo_zigbuild()?,
+            &zig()?,
+        )?,
+    };
+    println!(
+        "package-fmu: {package} for {}: {} bytes, stripped ({:.1} s)",
+        platform.folder(),
+        bytes.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok((
+        format!(
+            "binaries/{}/{model_identifier}.{}",
+            platform.folder(),
+            platform.extension()
+        ),
+        bytes,
+    ))
+}
+
 /// The portable (glibc baseline), stripped binary of one cdylib crate outside [`FMUS`] (the
 /// controller FMU), its debug info split off to `debug`.
 pub(crate) fn portable_binary(
@@ -357,56 +405,78 @@ fn write_fmu(out: &Path, entries: Vec<(String, Vec<u8>)>) -> Result<(), String> 
 /// The plant FMU, portable, at `out` (for the SSP package).
 pub(crate) fn package_plant_fmu(out: &Path) -> Result<(), String> {
     let dir = out.parent().unwrap_or(Path::new("."));
-    package_fmus(Build::Portable, dir, Some(out))
+    package_fmus(Build::Portable, platforms::ALL, dir, Some(out))
 }
 
-fn package_fmus(build_kind: Build, out_dir: &Path, out: Option<&Path>) -> Result<(), String> {
+fn package_fmus(
+    build_kind: Build,
+    platforms: &[Platform],
+    out_dir: &Path,
+    out: Option<&Path>,
+) -> Result<(), String> {
     if out.is_some() && FMUS.len() != 1 {
         return Err("--out names one FMU, but several are packaged: use --out-dir".into());
     }
     let started = Instant::now();
     model_description(true)?;
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let built_dir = build(&cargo, build_kind)?;
+    let built_dir = if platforms.contains(&Platform::Linux64) {
+        Some(build(&cargo, build_kind)?)
+    } else {
+        None
+    };
     for fmu in FMUS {
         let path = out
             .map(Path::to_path_buf)
             .unwrap_or_else(|| out_dir.join(format!("{}.fmu", fmu.model_identifier)));
         let dir = path.parent().unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        let built = built_dir.join(format!("lib{}.so", fmu.lib_name));
-        if !built.is_file() {
-            return Err(format!("{} was not built", built.display()));
+        let mut entries = vec![(
+            "modelDescription.xml".to_string(),
+            (fmu.model_description)().into_bytes(),
+        )];
+        let mut linux = String::new();
+        if let Some(built_dir) = &built_dir {
+            let built = built_dir.join(format!("lib{}.so", fmu.lib_name));
+            if !built.is_file() {
+                return Err(format!("{} was not built", built.display()));
+            }
+            let debug = dir.join(format!("{}.so.debug", fmu.model_identifier));
+            let scratch = dir.join(format!(".{}.so.stripped", fmu.model_identifier));
+            let binary = strip(&built, &debug, &scratch)?;
+            let kind = match build_kind {
+                Build::Portable => format!("portable, glibc {GLIBC_BASELINE} baseline"),
+                Build::Native => "native: host glibc".into(),
+            };
+            linux = format!(
+                "; linux64 {} bytes, stripped, {kind}, debug info in {}",
+                binary.len(),
+                debug.display()
+            );
+            entries.push((
+                format!("binaries/linux64/{}.so", fmu.model_identifier),
+                binary,
+            ));
         }
-        let debug = dir.join(format!("{}.so.debug", fmu.model_identifier));
-        let scratch = dir.join(format!(".{}.so.stripped", fmu.model_identifier));
-        let binary = strip(&built, &debug, &scratch)?;
-        let size = binary.len();
-        write_fmu(
-            &path,
-            vec![
-                (
-                    "modelDescription.xml".into(),
-                    (fmu.model_description)().into_bytes(),
-                ),
-                (
-                    format!("binaries/linux64/{}.so", fmu.model_identifier),
-                    binary,
-                ),
-                (
-                    "documentation/index.html".into(),
-                    (fmu.documentation)(&platform_html(build_kind)).into_bytes(),
-                ),
-            ],
-        )?;
-        let kind = match build_kind {
-            Build::Portable => format!("portable, glibc {GLIBC_BASELINE} baseline"),
-            Build::Native => "native: host glibc".into(),
-        };
+        for &p in platforms.iter().filter(|&&p| p != Platform::Linux64) {
+            entries.push(cross_binary(
+                p,
+                fmu.package,
+                fmu.lib_name,
+                fmu.model_identifier,
+            )?);
+        }
+        entries.push((
+            "documentation/index.html".into(),
+            (fmu.documentation)(&platform_html(build_kind, platforms)).into_bytes(),
+        ));
+        write_fmu(&path, entries)?;
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        let folders: Vec<_> = platforms.iter().map(|p| p.folder()).collect();
         println!(
-            "wrote {} (binary {size} bytes, stripped, {kind}; debug info in {})",
+            "wrote {} ({size} bytes; {}{linux})",
             path.display(),
-            debug.display()
+            folders.join(", ")
         );
     }
     println!(
@@ -414,6 +484,20 @@ fn package_fmus(build_kind: Build, out_dir: &Path, out: Option<&Path>) -> Result
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The platforms of `--platforms LIST`, else `default`.
+pub(crate) fn platforms_arg(
+    args: &[String],
+    default: &[Platform],
+) -> Result<Vec<Platform>, String> {
+    match args.iter().position(|a| a == "--platforms") {
+        Some(i) => Platform::parse_list(
+            args.get(i + 1)
+                .ok_or("--platforms needs a list (linux64,win64,darwin64)")?,
+        ),
+        None => Ok(default.to_vec()),
+    }
 }
 
 fn main() -> ExitCode {
@@ -425,19 +509,25 @@ fn main() -> ExitCode {
             .map(PathBuf::from)
     };
     let usage = "usage: cargo xtask model-description [--check] | \
-                 package-fmu [--native] [--out-dir DIR | --out PATH] | \
-                 package-controller-fmu [--out PATH] | package-ssp [--out PATH]";
+                 package-fmu [--native] [--platforms LIST] [--out-dir DIR | --out PATH] | \
+                 package-controller-fmu [--platforms LIST] [--out PATH] | \
+                 package-ssp [--out PATH] | windows-importer \
+                 (LIST: comma-separated of linux64, win64, darwin64; default all)";
     let result = match args.first().map(String::as_str) {
         Some("model-description") => {
             let check = args.iter().any(|a| a == "--check");
             model_description(check).and_then(|()| controller::model_description(check))
         }
         Some(task @ ("package-controller-fmu" | "package-ssp")) => controller::run(task, &args),
+        Some("windows-importer") => platforms::windows_importer().map(|exe| {
+            println!("built {}", exe.display());
+        }),
         Some("package-fmu") => {
-            // Every argument is a known flag or the value after --out-dir / --out.
+            // Every argument is a known flag or the value after --out-dir / --out / --platforms.
+            let with_value = ["--out-dir", "--out", "--platforms"];
             let unknown = (1..args.len()).find(|&j| {
-                !["--native", "--out-dir", "--out"].contains(&args[j].as_str())
-                    && !["--out-dir", "--out"].contains(&args[j - 1].as_str())
+                !(args[j] == "--native" || with_value.contains(&args[j].as_str()))
+                    && !with_value.contains(&args[j - 1].as_str())
             });
             if let Some(j) = unknown {
                 Err(format!("unknown argument {}; {usage}", args[j]))
@@ -447,8 +537,14 @@ fn main() -> ExitCode {
                 } else {
                     Build::Portable
                 };
+                let default = match build {
+                    Build::Portable => platforms::ALL,
+                    Build::Native => &[Platform::Linux64],
+                };
                 let out_dir = value("--out-dir").unwrap_or_else(|| root().join("target/fmu"));
-                package_fmus(build, &out_dir, value("--out").as_deref())
+                platforms_arg(&args, default).and_then(|platforms| {
+                    package_fmus(build, &platforms, &out_dir, value("--out").as_deref())
+                })
             }
         }
         _ => Err(usage.into()),

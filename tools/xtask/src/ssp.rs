@@ -117,7 +117,7 @@ pub fn package_ssp(out: &Path) -> Result<(), String> {
     let plant = dir.join("HessPlant.fmu");
     let controller = dir.join("HessController.fmu");
     crate::package_plant_fmu(&plant)?;
-    package_controller_fmu(&controller)?;
+    package_controller_fmu(&controller, crate::platforms::ALL)?;
     let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
     write_zip(
         out,
