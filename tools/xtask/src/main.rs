@@ -526,8 +526,9 @@ fn main() -> ExitCode {
             // Every argument is a known flag or the value after --out-dir / --out / --platforms.
             let with_value = ["--out-dir", "--out", "--platforms"];
             let unknown = (1..args.len()).find(|&j| {
-                !(args[j] == "--native" || with_value.contains(&args[j].as_str()))
-                    && !with_value.contains(&args[j - 1].as_str())
+                !(args[j] == "--native"
+                    || with_value.contains(&args[j].as_str())
+                    || with_value.contains(&args[j - 1].as_str()))
             });
             if let Some(j) = unknown {
                 Err(format!("unknown argument {}; {usage}", args[j]))

@@ -14,7 +14,7 @@
 //! `target/platforms/`, apart from rustup's, and stay cached there. The `win7` target's std
 //! runs on Windows 7 and later; `x86_64-pc-windows-gnu`'s needs `bcryptprimitives.dll`
 //! (Windows 10), which Wine 8.0 lacks. The cross binaries carry no debug info (the profile's
-//! `debug = 1` is turned off for them) and are stripped with `llvm-strip`.
+//! `debug = 1` is turned off for them) and are stripped (mingw-w64's strip, `llvm-strip`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -40,6 +40,7 @@ const DARWIN_TARGETS: &[&str] = &["x86_64-apple-darwin", "aarch64-apple-darwin"]
 const DEBIAN_CARGO: &str = "/usr/bin/cargo";
 const DEBIAN_RUSTC: &str = "/usr/bin/rustc";
 const MINGW_GCC: &str = "x86_64-w64-mingw32-gcc";
+const MINGW_STRIP: &str = "x86_64-w64-mingw32-strip";
 const SETUP: &str = "run tools/setup.sh --packaging";
 
 impl Platform {
@@ -176,7 +177,7 @@ pub(crate) fn llvm_tool(name: &str) -> Result<PathBuf, String> {
         .ok_or_else(|| format!("{name} not found: {SETUP} (apt: llvm)"))
 }
 
-/// `llvm-strip` with `flags` of `input` into `output` (PE and Mach-O alike).
+/// `llvm-strip` with `flags` of `input` into `output` (Mach-O).
 fn llvm_strip(input: &Path, output: &Path, flags: &[&str]) -> Result<(), String> {
     run(
         Command::new(llvm_tool("llvm-strip")?)
@@ -213,21 +214,36 @@ pub(crate) fn win64_binary(package: &str, lib_name: &str) -> Result<Vec<u8>, Str
         .join("release")
         .join(format!("{lib_name}.dll"));
     let stripped = built.with_extension("stripped.dll");
-    // --strip-all keeps the export table: the FMI functions stay exported.
-    llvm_strip(&built, &stripped, &["--strip-all"])?;
+    // --strip-all keeps the export table: the FMI functions stay exported. mingw-w64's strip,
+    // not llvm-strip 14, which rejects the COMDAT symbols of function sections ("unexpected
+    // associative section index").
+    run(
+        Command::new(MINGW_STRIP)
+            .arg("--strip-all")
+            .arg(&built)
+            .arg("-o")
+            .arg(&stripped),
+        &format!("{MINGW_STRIP} of {}", built.display()),
+    )?;
     let bytes = read(&stripped)?;
     let _ = std::fs::remove_file(&stripped);
     Ok(bytes)
 }
 
 /// The linker and the C compiler (the controller's orchestrator compiles its logger bridge) for
-/// [`WIN_TARGET`].
+/// [`WIN_TARGET`], and function sections: rustc's windows-gnu targets turn them off, so the
+/// linker's `--gc-sections` could drop no unused function (the controller's DLL was 10.7 MB, all
+/// of the orchestrator's dependencies in it).
 pub(crate) fn windows_env(cmd: &mut Command) {
     let upper = WIN_TARGET.to_uppercase().replace('-', "_");
     let lower = WIN_TARGET.replace('-', "_");
-    cmd.env(format!("CARGO_TARGET_{upper}_LINKER"), MINGW_GCC)
-        .env(format!("CC_{lower}"), MINGW_GCC)
-        .env(format!("AR_{lower}"), "x86_64-w64-mingw32-ar");
+    cmd.env(
+        format!("CARGO_TARGET_{upper}_RUSTFLAGS"),
+        "-Zfunction-sections=yes",
+    )
+    .env(format!("CARGO_TARGET_{upper}_LINKER"), MINGW_GCC)
+    .env(format!("CC_{lower}"), MINGW_GCC)
+    .env(format!("AR_{lower}"), "x86_64-w64-mingw32-ar");
 }
 
 /// A Windows build of the importer `hess` (`target/platforms/x86_64-win7-windows-gnu/release/
