@@ -14,7 +14,7 @@ step "format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "plant and controller FMUs: model descriptions up to date, package (portable; native too, to compare)"
+step "plant and controller FMUs: model descriptions up to date, package (linux64 portable, win64, darwin64; native linux64 too, to compare)"
 cargo xtask model-description --check
 cargo xtask package-fmu
 cargo xtask package-fmu --native --out-dir target/fmu/native
@@ -27,7 +27,13 @@ cargo xtask package-ssp
 export HESS_CONTROLLER_FMU="$PWD/target/fmu/HessController.fmu"
 export HESS_SSP="$PWD/target/fmu/HessSystem.ssp"
 
-step "unit, integration and end-to-end tests (fmpy cross-checks included)"
+step "Windows build of the importer (hess.exe, for the win64 binaries under Wine)"
+cargo xtask windows-importer
+export HESS_WINDOWS_HESS="$PWD/target/platforms/x86_64-win7-windows-gnu/release/hess.exe"
+# The tests' Wine prefix (made once by tests/tests/wine.rs with wineboot --init).
+export HESS_WINEPREFIX="$PWD/target/wine"
+
+step "unit, integration and end-to-end tests (fmpy cross-checks and the Wine runs included)"
 cargo test --workspace --release
 
 step "fuzzed C-ABI sequences and FMU-state bytes against the packaged binary"
