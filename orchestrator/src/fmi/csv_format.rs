@@ -229,7 +229,8 @@ mod tests {
             (5e-324, "5e-324"),
             (1e-300, "1e-300"),
             (0.000123, "0.000123"),
-            (-1739813212532971.25, "-1739813212532971.2"),
+            // An exact tie of the last digit: the double is …971.25.
+            (-1739813212532971.2, "-1739813212532971.2"),
         ];
         for (x, expected) in cases {
             assert_eq!(python_float(x), expected, "{x:e}");
