@@ -5,9 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
-# What packaging needs on a fresh clone: zig, cargo-zigbuild, binutils; for the win64 and darwin64
-# binaries Debian's Rust with the std sources, mingw-w64 and LLVM (tools/setup.sh).
+# What packaging needs on a fresh clone: zig, cargo-zigbuild, binutils. The run needs the linux64
+# binary only (`cargo xtask package-fmu` without --platforms adds win64 and darwin64: the tests do).
 tools/setup.sh --packaging
-cargo xtask package-fmu
+cargo xtask package-fmu --platforms linux64
 cargo build --release -p orchestrator --bin hess
 ./target/release/hess reproduce --fmu target/fmu/HessPlant.fmu --out out/reproduce "$@"

@@ -2,10 +2,11 @@
 # Installs what the tests need on a fresh machine: system packages (if missing), a Python venv in
 # .venv with the pinned packages of tools/requirements.txt, and cargo-zigbuild (pinned below) for
 # the portable FMU binaries. Safe to run again.
-# With --packaging, only what `cargo xtask package-fmu` needs: binutils, zig (the `ziglang`
-# package in .venv), cargo-zigbuild, and for the win64 and darwin64 binaries Debian's Rust
-# (rustc-web, cargo-web, rust-web-src: the std sources those targets are built from), mingw-w64
-# and LLVM (llvm-strip, llvm-lipo). The tests also need wine64 (the win64 binaries under Wine).
+# With --packaging, only what `cargo xtask package-fmu --platforms linux64` needs (tools/run.sh):
+# binutils, zig (the `ziglang` package in .venv) and cargo-zigbuild. Without it, also what the
+# win64 and darwin64 binaries need: Debian's Rust (rustc-web, cargo-web, rust-web-src: the std
+# sources those targets are built from), mingw-w64 and LLVM (llvm-strip, llvm-lipo), and wine64
+# to run the win64 binaries in the tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -26,7 +27,9 @@ python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || need_apt+=(python3-venv)
 { command -v objcopy && command -v strip; } >/dev/null 2>&1 || need_apt+=(binutils)
 # The win64 and darwin64 binaries (tools/xtask/src/platforms.rs): Debian's rustc and cargo with
 # the std sources, the mingw-w64 linker, LLVM's strip, lipo and install-name-tool.
-cross_apt=(rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64 llvm)
+# tools/run.sh packages linux64 only (--packaging): the cross tools are the tests'.
+cross_apt=()
+$packaging_only || cross_apt+=(rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64 llvm)
 # Running the win64 binaries in the tests.
 $packaging_only || cross_apt+=(wine64 wine)
 for pkg in "${cross_apt[@]}"; do
