@@ -65,16 +65,7 @@ pub fn read(
     check_sign: bool,
 ) -> Result<Log, String> {
     let at = |e: String| format!("{}: {e}", path.display());
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| at(e.to_string()))?;
-    let headers: Vec<String> = rdr
-        .headers()
-        .map_err(|e| at(e.to_string()))?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    let (mut rdr, headers) = super::open_csv(path)?;
     let find = |names: &[&str]| {
         names
             .iter()

@@ -20,6 +20,22 @@ use crate::estimation::replay::{ReplayErrors, StepWindows, errors};
 use crate::estimation::{Estimates, EstimatorConfig, Method, Switching, Trace};
 use crate::report::plot::{Panel, Series, figure};
 
+/// A CSV file opened with its header (cells trimmed); errors name the file.
+fn open_csv(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>), String> {
+    let at = |e: csv::Error| format!("{}: {e}", path.display());
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(at)?;
+    let headers = rdr
+        .headers()
+        .map_err(at)?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    Ok((rdr, headers))
+}
+
 /// One estimator to run, on its configuration.
 pub struct Job {
     pub method: Method,

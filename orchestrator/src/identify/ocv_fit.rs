@@ -71,16 +71,7 @@ pub fn fit(table: &[(f64, f64)]) -> Result<OcvFit, String> {
 /// Read a `soc,ocv_v` CSV (SoC as a fraction strictly inside (0, 1)) and fit it.
 pub fn read(path: &Path) -> Result<OcvFit, String> {
     let at = |e: String| format!("{}: {e}", path.display());
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| at(e.to_string()))?;
-    let headers: Vec<String> = rdr
-        .headers()
-        .map_err(|e| at(e.to_string()))?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    let (mut rdr, headers) = super::open_csv(path)?;
     let col = |name: &str| {
         headers.iter().position(|h| h == name).ok_or_else(|| {
             at(format!(
