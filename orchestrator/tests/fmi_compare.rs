@@ -221,19 +221,7 @@ fn plant_fmu_both_currents_match_fmpy() {
     let fmu = plant_fmu();
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("both.csv");
-    write_input(
-        &csv,
-        &["time", "i_b", "i_sc"],
-        &[
-            &[0.0, 20.0, -30.0],
-            &[10.0, 20.0, -30.0],
-            &[10.0, -50.0, 60.0],
-            &[12.345, -50.0, 60.0],
-            &[12.345, 10.0, 10.0],
-            &[25.0, 120.0, 0.0],
-            &[40.0, 0.0, -100.0],
-        ],
-    );
+    write_both_currents(&csv);
     fmpy_compare(
         &fmu,
         &[

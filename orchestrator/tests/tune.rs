@@ -9,7 +9,7 @@ use orchestrator::estimation::{Estimator, MultiScaleEkf};
 use orchestrator::runner::config::{PAPER_PRESET, RunConfig};
 use orchestrator::runner::experiment::arm_specs;
 use orchestrator::runner::run_arm;
-use orchestrator::tune::{Target, record, score, to_toml, trace_of_arm, tune};
+use orchestrator::tune::{Target, record, score, to_toml, tune};
 
 fn tuning_config() -> RunConfig {
     let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
@@ -30,11 +30,7 @@ fn replaying_the_baseline_arm_gives_its_estimates_bit_for_bit() {
     let spec = specs.iter().find(|s| s.name == "baseline").unwrap();
     let r = run_arm(spec, |_| {});
     assert!(r.error.is_none(), "{:?}", r.error);
-    let trace = trace_of_arm(
-        cfg.plant.seed,
-        spec.estimator_config.sequencer.switching,
-        &r,
-    );
+    let trace = r.trace(cfg.plant.seed, spec.estimator_config.sequencer.switching);
     let mut ekf = MultiScaleEkf::new(&cfg.estimator).unwrap();
     for (s, rec) in trace.samples.iter().zip(&r.samples) {
         ekf.update(&s.m).unwrap();

@@ -7,6 +7,7 @@ use std::sync::Mutex;
 
 use fmi2_sys::*;
 
+pub mod input_table;
 pub mod plant_abi;
 pub mod seed;
 

@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
+use e2e::input_table::{write_both_currents, write_input};
 use orchestrator::fmi::input::InputTable;
 use orchestrator::fmi::simulate::{SimulationOptions, simulate_file};
 use orchestrator::fmi::ssp::simulate_ssp;
@@ -251,21 +252,6 @@ fn assert_same(linux: &Path, windows: &Path, skip: &[&str], tolerance: Tolerance
     summary
 }
 
-fn write_input(path: &Path, header: &[&str], rows: &[&[f64]]) {
-    let mut text = header
-        .iter()
-        .map(|h| format!("\"{h}\""))
-        .collect::<Vec<_>>()
-        .join(",");
-    text.push('\n');
-    for row in rows {
-        let cells: Vec<String> = row.iter().map(|x| format!("{x:?}")).collect();
-        text.push_str(&cells.join(","));
-        text.push('\n');
-    }
-    std::fs::write(path, text).unwrap();
-}
-
 /// The plant FMU simulated by the Linux importer and by `hess.exe` under Wine.
 fn compare_plant(input: &Path, stop: f64, interval: f64, start: &[(&str, &str)]) {
     let fmu = e2e::plant_fmu();
@@ -318,19 +304,7 @@ fn compare_plant(input: &Path, stop: f64, interval: f64, start: &[(&str, &str)])
 fn plant_win64_under_wine_equals_linux64_with_both_currents() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("both.csv");
-    write_input(
-        &csv,
-        &["time", "i_b", "i_sc"],
-        &[
-            &[0.0, 20.0, -30.0],
-            &[10.0, 20.0, -30.0],
-            &[10.0, -50.0, 60.0],
-            &[12.345, -50.0, 60.0],
-            &[12.345, 10.0, 10.0],
-            &[25.0, 120.0, 0.0],
-            &[40.0, 0.0, -100.0],
-        ],
-    );
+    write_both_currents(&csv);
     compare_plant(&csv, 45.0, 0.2, &[("seed", "7")]);
 }
 

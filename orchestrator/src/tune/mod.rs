@@ -28,10 +28,10 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::estimation::replay::{Span, StepWindows};
-use crate::estimation::{EstimationError, EstimatorConfig, Method, Switching, Trace, replay};
+use crate::estimation::{EstimationError, EstimatorConfig, Method, Trace, replay};
 use crate::runner::config::RunConfig;
 use crate::runner::experiment::arm_specs;
-use crate::runner::{ArmResult, run_arm};
+use crate::runner::run_arm;
 
 mod nelder_mead;
 pub use nelder_mead::{Minimum, nelder_mead};
@@ -118,11 +118,6 @@ impl std::fmt::Display for Target {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{} on `{}`", self.method.key(), self.arm())
     }
-}
-
-/// A trace of an arm's run (its measurements and the plant's truth).
-pub fn trace_of_arm(seed: i32, switching: Switching, r: &ArmResult) -> Trace {
-    r.trace(seed, switching)
 }
 
 /// A tuning knob: a positive configuration value, by its key in the `[estimator]` table.
@@ -321,11 +316,7 @@ pub fn record(cfg: &RunConfig, recording: Recording, seeds: &[i32]) -> Result<Ve
                 spec.name
             ));
         }
-        traces.push(trace_of_arm(
-            seed,
-            spec.estimator_config.sequencer.switching,
-            &r,
-        ));
+        traces.push(r.trace(seed, spec.estimator_config.sequencer.switching));
     }
     Ok(traces)
 }
