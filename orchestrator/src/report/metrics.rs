@@ -7,18 +7,8 @@ use crate::runner::{ArmResult, Sample};
 
 use super::spectrum::complex_amplitude_at_times;
 
-/// A time window `[from, to)` (s) with a name saying what it is.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct Window {
-    pub from_s: f64,
-    pub to_s: f64,
-}
-
-impl Window {
-    pub fn contains(&self, t: f64) -> bool {
-        t >= self.from_s && t < self.to_s
-    }
-}
+/// A time window `[from, to)` (s): the estimators' own (`replay::Span`), one type for both.
+pub use crate::estimation::replay::Span as Window;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct EnergySummary {
