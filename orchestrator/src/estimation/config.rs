@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::EstimationError;
+use super::monitor::MonitorConfig;
 use super::ocv::OcvModel;
 
 /// Everything the estimators need.
@@ -29,6 +30,49 @@ pub struct EstimatorConfig {
     pub multiscale: MultiScaleConfig,
     pub joint: JointConfig,
     pub sequencer: SequencerConfig,
+    /// Consistency monitoring and plausibility bounds of the estimates (any estimator).
+    pub monitor: MonitorConfig,
+    /// The drift the estimator expects of the cell (none by default: the paper's assumption).
+    pub drift: DriftConfig,
+}
+
+/// Expected drift of the cell (`[estimator.drift]`). With a rate above zero, the sequential
+/// estimator keeps the filters of its finished steps running in step 3 (their random walks sized
+/// from the rate: over `memory_s` the walk spreads as far as the drift moves), instead of freezing
+/// their estimates; the joint and multi-scale EKFs widen their parameters' random walks the same
+/// way.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DriftConfig {
+    /// Relative growth of `R_s` and `R_t` per hour.
+    pub r_growth_per_hour: f64,
+    /// Relative fade of the capacity per hour.
+    pub q_fade_per_hour: f64,
+    /// The time over which a random walk's spread equals the drift's travel (s).
+    pub memory_s: f64,
+}
+
+impl Default for DriftConfig {
+    fn default() -> Self {
+        Self {
+            r_growth_per_hour: 0.0,
+            q_fade_per_hour: 0.0,
+            memory_s: 600.0,
+        }
+    }
+}
+
+impl DriftConfig {
+    /// Whether any drift is expected.
+    pub fn expected(&self) -> bool {
+        self.r_growth_per_hour > 0.0 || self.q_fade_per_hour > 0.0
+    }
+
+    /// Random-walk intensity (unit/√s) that follows a parameter of value `value` drifting at
+    /// `rate_per_hour` (relative): `σ_w √T = a T` with `a = rate · value / 3600` and `T` the memory.
+    pub fn random_walk(&self, value: f64, rate_per_hour: f64) -> f64 {
+        rate_per_hour * value.abs() / 3600.0 * self.memory_s.sqrt()
+    }
 }
 
 /// The cell model the estimators carry (not the plant's).
@@ -400,6 +444,11 @@ impl Switching {
 #[serde(deny_unknown_fields, default)]
 pub struct SequencerConfig {
     pub switching: Switching,
+    /// Re-identify when the consistency monitor finds step 3's model inconsistent: back to step 1
+    /// (MPC+ 0.5 Hz), then step 2 (0.05 Hz), each until its convergence test passes or its
+    /// configured duration ends, then step 3 again (its SoC and capacity filter running
+    /// throughout).
+    pub reidentify: bool,
     pub step1: ConvergenceTest,
     pub step2: ConvergenceTest,
     pub step3: ConvergenceTest,
@@ -413,6 +462,7 @@ impl Default for SequencerConfig {
                 step1_s: 1090.0,
                 step2_s: 1090.0,
             },
+            reidentify: true,
             step1: ConvergenceTest {
                 window_s: 50.0,
                 max_rel_change: 0.01,
@@ -467,6 +517,7 @@ impl EstimatorConfig {
                 });
             }
         }
+        self.monitor.validate()?;
         self.sequencer.validate()
     }
 
@@ -529,7 +580,11 @@ impl EstimatorConfig {
             ("joint.r_t_std0_ohm", j.r_t_std0_ohm),
             ("joint.tau_std0_s", j.tau_std0_s),
             ("joint.inv_q_std0_per_ah", j.inv_q_std0_per_ah),
+            ("drift.memory_s", self.drift.memory_s),
         ]
+        .into_iter()
+        .chain(self.monitor.positive_values())
+        .collect()
     }
 
     /// Random walks and other values that may be zero.
@@ -556,6 +611,8 @@ impl EstimatorConfig {
             ("joint.r_t_rw_ohm", j.r_t_rw_ohm),
             ("joint.tau_rw_s", j.tau_rw_s),
             ("joint.inv_q_rw_per_ah", j.inv_q_rw_per_ah),
+            ("drift.r_growth_per_hour", self.drift.r_growth_per_hour),
+            ("drift.q_fade_per_hour", self.drift.q_fade_per_hour),
         ]
     }
 

@@ -59,6 +59,7 @@ pub struct DualEkf {
     held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
+    innovation_var: f64,
     excited: bool,
 }
 
@@ -94,8 +95,27 @@ impl DualEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
+            innovation_var: f64::NAN,
             excited: false,
         })
+    }
+
+    /// The RC parameters it runs on, from the filters of steps 1–2 that keep tracking (or that
+    /// re-identified them).
+    pub fn set_rc(&mut self, rc: FixedRc) {
+        self.rc = rc;
+    }
+
+    /// Learn the capacity again from its configured initial uncertainty (after a
+    /// re-identification: what it learnt while the RC parameters were wrong is suspect).
+    pub fn reopen_capacity(&mut self) {
+        self.p_theta = self.p_theta.max(self.cfg.inv_q_std0_per_ah.powi(2));
+        self.sens = V2::zeros();
+    }
+
+    /// Widen `1/Q`'s random walk to at least `rw` (Ah⁻¹/√s).
+    pub fn widen_inv_q_random_walk(&mut self, rw: f64) {
+        self.cfg.inv_q_rw_per_ah = self.cfg.inv_q_rw_per_ah.max(rw);
     }
 
     pub fn soc(&self) -> f64 {
@@ -122,6 +142,11 @@ impl DualEkf {
     }
     pub fn innovation(&self) -> f64 {
         self.innovation
+    }
+
+    /// Predicted variance of [`Self::innovation`] (V²).
+    pub fn innovation_var(&self) -> f64 {
+        self.innovation_var
     }
     pub fn excited(&self) -> bool {
         self.excited
@@ -208,6 +233,8 @@ impl DualEkf {
         next.sens = sens;
         next.p_theta = p_theta;
         next.innovation = e;
+        // The capacity's uncertainty reaches the voltage through the SoC's sensitivity to it.
+        next.innovation_var = s + h_theta * h_theta * self.p_theta;
         next.i_prev = m.i_cell;
         next.t_prev = Some(m.t);
         *self = next;

@@ -69,6 +69,7 @@ pub struct RcEkf {
     held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
+    innovation_var: f64,
     excited: bool,
 }
 
@@ -112,8 +113,34 @@ impl RcEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
+            innovation_var: f64::NAN,
             excited: false,
         })
+    }
+
+    /// A step-2 EKF that starts from `r_t` (Ω) and `tau` (s) with the configured uncertainties:
+    /// re-identification.
+    pub fn starting_at(
+        cfg: &EstimatorConfig,
+        r_s: f64,
+        r_t: f64,
+        tau: f64,
+    ) -> Result<Self, EstimationError> {
+        let mut ekf = Self::new(cfg, r_s)?;
+        ekf.x[RT] = r_t.clamp(cfg.bounds.r_min_ohm, cfg.bounds.r_max_ohm);
+        ekf.x[TAU] = tau.clamp(cfg.bounds.tau_min_s, cfg.bounds.tau_max_s);
+        Ok(ekf)
+    }
+
+    /// The `R̂_s` (Ω) it runs on, from a step-1 filter that keeps tracking.
+    pub fn set_r_s(&mut self, r_s: f64) {
+        self.r_s = r_s;
+    }
+
+    /// Widen the random walks of `R_t` (Ω/√s) and `τ` (s/√s) to at least these.
+    pub fn widen_random_walks(&mut self, r_t_rw: f64, tau_rw: f64) {
+        self.cfg.r_t_rw_ohm = self.cfg.r_t_rw_ohm.max(r_t_rw);
+        self.cfg.tau_rw_s = self.cfg.tau_rw_s.max(tau_rw);
     }
 
     /// `R̂_t` (Ω).
@@ -143,6 +170,11 @@ impl RcEkf {
     }
     pub fn innovation(&self) -> f64 {
         self.innovation
+    }
+
+    /// Predicted variance of [`Self::innovation`] (V²); NaN before the second sample.
+    pub fn innovation_var(&self) -> f64 {
+        self.innovation_var
     }
     pub fn excited(&self) -> bool {
         self.excited
@@ -206,6 +238,7 @@ impl RcEkf {
         let y_hat = -self.r_s * i_f - x[W] - x[G] * c_f;
         next.innovation = v_f - y_hat;
         let s = (h.transpose() * p * h)[(0, 0)] + r;
+        next.innovation_var = s;
         let mut k = p * h / s;
         if !next.excited {
             // Gate: correct the (filtered) v_C only.

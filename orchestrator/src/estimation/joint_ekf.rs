@@ -53,6 +53,7 @@ pub struct JointEkf {
     held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
+    innovation_var: f64,
     excited: bool,
 }
 
@@ -107,6 +108,7 @@ impl JointEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
+            innovation_var: f64::NAN,
             excited: false,
         })
     }
@@ -215,6 +217,7 @@ impl Estimator for JointEkf {
         self.x = x;
         self.p = p;
         self.innovation = innovation;
+        self.innovation_var = s;
         self.i_prev = m.i_cell;
         self.t_prev = Some(m.t);
         Ok(())
@@ -238,6 +241,7 @@ impl Estimator for JointEkf {
             var_q_ah: self.p[(IQ, IQ)] / inv_q.powi(4),
             var_v_c: self.p[(VC, VC)],
             voltage_error_v: self.innovation,
+            voltage_error_var_v2: self.innovation_var,
             excited: self.excited,
         }
     }

@@ -67,6 +67,7 @@ pub struct RsKf {
     t_prev: Option<f64>,
     /// Innovation of the last update (V, filtered domain).
     innovation: f64,
+    innovation_var: f64,
     excited: bool,
 }
 
@@ -102,8 +103,21 @@ impl RsKf {
             p: M::from_diagonal(&std0.component_mul(&std0)),
             t_prev: None,
             innovation: 0.0,
+            innovation_var: f64::NAN,
             excited: false,
         })
+    }
+
+    /// A step-1 KF that starts from `r_s` (Ω) with the configured uncertainty: re-identification.
+    pub fn starting_at(cfg: &EstimatorConfig, r_s: f64) -> Result<Self, EstimationError> {
+        let mut kf = Self::new(cfg)?;
+        kf.theta[RS] = r_s.clamp(cfg.bounds.r_min_ohm, cfg.bounds.r_max_ohm);
+        Ok(kf)
+    }
+
+    /// Widen `R_s`'s random walk to at least `rw` (Ω/√s): tracking a drifting cell.
+    pub fn widen_r_s_random_walk(&mut self, rw: f64) {
+        self.rw[RS] = self.rw[RS].max(rw);
     }
 
     /// `R̂_s` (Ω).
@@ -128,6 +142,11 @@ impl RsKf {
 
     pub fn innovation(&self) -> f64 {
         self.innovation
+    }
+
+    /// Predicted variance of [`Self::innovation`] (V²); NaN before the second sample.
+    pub fn innovation_var(&self) -> f64 {
+        self.innovation_var
     }
 
     pub fn excited(&self) -> bool {
@@ -161,10 +180,11 @@ impl RsKf {
         let r = self.r_sensor * HighPass::white_noise_gain(self.hp_v.cutoff_hz(), dt)?;
         next.excited = next.gate.push(i_f, dt);
         next.innovation = v_f - h.dot(&self.theta);
+        // Random walk, then the measurement update in Joseph form.
+        let p = self.p + M::from_diagonal(&self.rw.component_mul(&self.rw)) * dt;
+        let s = (h.transpose() * p * h)[(0, 0)] + r;
+        next.innovation_var = s;
         if next.excited {
-            // Random walk, then the measurement update in Joseph form.
-            let p = self.p + M::from_diagonal(&self.rw.component_mul(&self.rw)) * dt;
-            let s = (h.transpose() * p * h)[(0, 0)] + r;
             let gain = p * h / s;
             next.theta = self.theta + gain * next.innovation;
             next.theta[RS] = next.theta[RS].clamp(self.bounds.r_min_ohm, self.bounds.r_max_ohm);

@@ -16,7 +16,8 @@
 //! | [`joint_ekf`] | baseline: one EKF over `[SoC, v_C, R_s, R_t, τ, 1/Q]` (the textbook joint filter) |
 //! | [`fisher`] | the information bound (Cramér–Rao) of the parameters from a recorded current |
 //! | [`cell_model`] | the discrete cell model the joint EKF and the information bound share |
-//! | [`sequencer`] | runs steps 1 → 2 → 3, switching on convergence or after set durations |
+//! | [`sequencer`] | runs steps 1 → 2 → 3, switching on convergence or after set durations; re-identifies when the monitor fires |
+//! | [`monitor`] | consistency (windowed NIS against χ²) and plausibility of any estimator's estimates: the trust flags |
 //! | [`config`] | tuning (serde), shared by both arms of a comparison |
 //! | [`replay`] | any estimator ([`Method`]) on any recording ([`Trace`]), scored over the step windows |
 //!
@@ -33,20 +34,23 @@ pub mod highpass;
 pub mod joint_ekf;
 pub mod kf_rs;
 mod linalg;
+pub mod monitor;
 pub mod multiscale;
 pub mod ocv;
 pub mod replay;
 pub mod sequencer;
 
 pub use config::{
-    ConvergenceTest, EstimatorConfig, GatingConfig, InitialGuess, JointConfig, MultiScaleConfig,
-    ParameterBounds, SequencerConfig, Step1Config, Step2Config, Step3Config, Switching,
+    ConvergenceTest, DriftConfig, EstimatorConfig, GatingConfig, InitialGuess, JointConfig,
+    MultiScaleConfig, ParameterBounds, SequencerConfig, Step1Config, Step2Config, Step3Config,
+    Switching,
 };
 pub use dual_ekf::DualEkf;
 pub use ekf_rc::RcEkf;
 pub use highpass::HighPass;
 pub use joint_ekf::JointEkf;
 pub use kf_rs::RsKf;
+pub use monitor::{Monitor, MonitorConfig, Trust};
 pub use multiscale::MultiScaleEkf;
 pub use ocv::OcvModel;
 pub use replay::{Method, Trace, TraceSample, replay};
@@ -133,6 +137,10 @@ pub struct Estimates {
     /// is in the high-passed domain (filtered voltage); in step 3 and the multi-scale EKF it is
     /// the terminal-voltage prediction error (the paper's Fig. 11).
     pub voltage_error_v: f64,
+    /// The filter's predicted variance of [`Self::voltage_error_v`] (V²): `H P⁻ Hᵀ + R`, the
+    /// parameters' uncertainty included. NaN (null) where there is none yet. The consistency
+    /// monitor ([`monitor`]) tests the errors against it.
+    pub voltage_error_var_v2: f64,
     /// Whether the parameter update was allowed at the last sample (excitation gate open).
     pub excited: bool,
 }
@@ -167,6 +175,9 @@ pub trait Estimator {
     fn update(&mut self, m: &Measurement) -> Result<(), EstimationError>;
     /// The estimates after the last accepted measurement.
     fn estimates(&self) -> Estimates;
+    /// The consistency monitor found the estimates inconsistent at `t` (the SIC supervisor
+    /// re-identifies; the others only carry the flag).
+    fn on_alarm(&mut self, _t: f64) {}
 }
 
 /// Time step since the previous accepted sample, after validating `m`. `None` for the first sample.

@@ -80,6 +80,7 @@ pub struct MultiScaleEkf {
     held_before: bool,
     t_prev: Option<f64>,
     innovation: f64,
+    innovation_var: f64,
     excited: bool,
 }
 
@@ -122,6 +123,7 @@ impl MultiScaleEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
+            innovation_var: f64::NAN,
             excited: false,
         })
     }
@@ -260,6 +262,8 @@ impl Estimator for MultiScaleEkf {
         self.p = p;
         self.sens = sens;
         self.innovation = innovation;
+        // The parameters' uncertainty reaches the voltage through h_θ.
+        self.innovation_var = s + (h_theta.transpose() * self.p_theta * h_theta)[(0, 0)];
         self.i_prev = m.i_cell;
         self.t_prev = Some(m.t);
         if macro_due {
@@ -298,6 +302,7 @@ impl Estimator for MultiScaleEkf {
             var_q_ah: self.p_theta[(IQ, IQ)] / inv_q.powi(4),
             var_v_c: self.p[(1, 1)],
             voltage_error_v: self.innovation,
+            voltage_error_var_v2: self.innovation_var,
             excited: self.excited,
         }
     }

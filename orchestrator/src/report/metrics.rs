@@ -65,6 +65,54 @@ pub fn energy(r: &ArmResult) -> EnergySummary {
     }
 }
 
+/// What one re-identification of the SIC supervisor cost: the HESS's losses over its span (alarm
+/// to the return to step 3, or the run's end) above those of the reference arm (MPC−, the same
+/// demand without injection) over the same span.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReidentificationCost {
+    pub alarm_s: f64,
+    /// Back in step 3 at (`None`: not before the run ended).
+    pub step3_again_s: Option<f64>,
+    pub duration_s: f64,
+    /// `None` without a reference arm.
+    pub extra_loss_kj: Option<f64>,
+}
+
+/// The HESS's losses (kJ) between `t0` and `t1` of a run, from its samples' cumulative meter.
+fn losses_between(samples: &[Sample], t0: f64, t1: f64) -> Option<f64> {
+    let at = |t: f64| {
+        let k = samples.partition_point(|s| s.t < t - 1e-9);
+        samples.get(k).map(|s| s.e_loss_kj)
+    };
+    let end = match at(t1) {
+        Some(v) => v,
+        None => samples.last()?.e_loss_kj,
+    };
+    Some(end - at(t0)?)
+}
+
+/// The cost of each of `r`'s re-identifications against `reference` over the same spans.
+pub fn reidentification_costs(
+    r: &ArmResult,
+    reference: Option<&ArmResult>,
+) -> Vec<ReidentificationCost> {
+    let t_end = r.samples.last().map_or(0.0, |s| s.t + s.h);
+    r.reidentifications
+        .iter()
+        .map(|re| {
+            let t1 = re.step3_start_s.unwrap_or(t_end);
+            let own = losses_between(&r.samples, re.alarm_s, t1);
+            let other = reference.and_then(|x| losses_between(&x.samples, re.alarm_s, t1));
+            ReidentificationCost {
+                alarm_s: re.alarm_s,
+                step3_again_s: re.step3_start_s,
+                duration_s: t1 - re.alarm_s,
+                extra_loss_kj: own.zip(other).map(|(a, b)| a - b),
+            }
+        })
+        .collect()
+}
+
 fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
     let k = (sorted.len().checked_sub(1)? as f64 * q).round() as usize;
     Some(sorted[k])

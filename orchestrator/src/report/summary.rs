@@ -21,6 +21,12 @@ pub struct ArmSummary {
     pub error: Option<String>,
     pub energy: EnergySummary,
     pub solver: SolverSummary,
+    /// The consistency monitor's record of the arm's estimates (`null` without an estimator):
+    /// every episode, from when, which estimates, why ([`crate::estimation::monitor`]).
+    pub trust: Option<crate::estimation::Trust>,
+    /// The SIC supervisor's re-identifications, each with what it cost.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub reidentifications: Vec<metrics::ReidentificationCost>,
 }
 
 /// Identification errors of one arm; `None` (JSON `null`) where the arm has no data, with the
@@ -344,6 +350,13 @@ pub(super) fn identifications(
         .collect()
 }
 
+/// The arm a re-identification's energy is measured against: the MPC− baseline, which runs the
+/// same demand without injection.
+fn reference_arm<'a>(specs: &[ArmSpec], results: &'a [ArmResult]) -> Option<&'a ArmResult> {
+    let k = specs.iter().position(|s| s.name == "baseline")?;
+    Some(&results[k])
+}
+
 /// Below this internal energy (kJ) of the reference arm, a percentage against it is not defined.
 const MIN_REFERENCE_ENERGY_KJ: f64 = 1e-3;
 
@@ -363,6 +376,8 @@ pub fn summarize(
             error: r.error.clone(),
             energy: metrics::energy(r),
             solver: metrics::solver(r),
+            trust: r.trust.clone(),
+            reidentifications: metrics::reidentification_costs(r, reference_arm(specs, results)),
         })
         .collect();
     let mut reasons = BTreeMap::new();

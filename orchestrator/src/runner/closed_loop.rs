@@ -20,9 +20,10 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use crate::control::{Controller, Decision, Fallback, Mpc, MpcParams, Polish};
+use crate::estimation::sequencer::Reidentification;
 use crate::estimation::{
-    Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, MultiScaleEkf,
-    SequentialEstimator,
+    Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, Monitor, MultiScaleEkf,
+    SequentialEstimator, Trust,
 };
 use crate::scenario::DemandProfile;
 
@@ -115,6 +116,11 @@ pub struct Sample {
     pub iterations: u32,
     pub solve_time_us: f64,
     pub fallback: String,
+    /// The HESS's losses since the start (kJ, the FMU's meter) at `t`.
+    pub e_loss_kj: f64,
+    /// The variance the estimator predicted for `voltage_error_v` (V²): `voltage_error_v² /
+    /// voltage_error_var_v2` is what the consistency monitor tests.
+    pub voltage_error_var_v2: f64,
 }
 
 /// Result of a run: the samples, the applied inputs, the final measurement, and the error that
@@ -127,6 +133,10 @@ pub struct ArmResult {
     pub initial_measurement: PlantMeasurement,
     pub estimates: Option<Estimates>,
     pub step_times: Option<crate::estimation::sequencer::StepTimes>,
+    /// What the consistency monitor saw (`None` without an estimator).
+    pub trust: Option<Trust>,
+    /// The SIC supervisor's re-identifications (empty for the other estimators).
+    pub reidentifications: Vec<Reidentification>,
     pub error: Option<String>,
     pub wall_time_s: f64,
 }
@@ -242,6 +252,8 @@ pub(crate) fn run_arm_with<P: FnMut(f64)>(
         initial_measurement: PlantMeasurement::default(),
         estimates: None,
         step_times: None,
+        trust: None,
+        reidentifications: Vec::new(),
         error: None,
         wall_time_s: 0.0,
     };
@@ -317,12 +329,13 @@ fn run_loop(
 ) -> Result<(), String> {
     let mut controllers = Controllers::new(&spec.controllers)?;
     let mut estimator = AnyEstimator::new(spec.estimator, &spec.estimator_config)?;
+    let mut monitor = Monitor::new(spec.estimator_config.monitor);
     let truth = Truth::read(plant)?;
     let outcome = simulate(
         spec,
         plant,
         &mut controllers,
-        &mut estimator,
+        (&mut estimator, &mut monitor),
         &truth,
         result,
         progress,
@@ -330,9 +343,11 @@ fn run_loop(
     // Kept when the loop stopped early too: a stopped arm is scored over the steps it reached.
     if let Some(est) = estimator.as_dyn() {
         result.estimates = Some(est.estimates());
+        result.trust = Some(monitor.trust().clone());
     }
     if let AnyEstimator::Sequential(s) = &estimator {
         result.step_times = Some(s.step_times());
+        result.reidentifications = s.reidentifications().to_vec();
     }
     outcome
 }
@@ -342,7 +357,7 @@ fn simulate(
     spec: &ArmSpec,
     plant: &mut FmuPlant,
     controllers: &mut Controllers,
-    estimator: &mut AnyEstimator,
+    (estimator, monitor): (&mut AnyEstimator, &mut Monitor),
     truth: &Truth,
     result: &mut ArmResult,
     progress: &mut impl FnMut(f64),
@@ -402,13 +417,15 @@ fn simulate(
         let before = plant.measure().map_err(|e| e.to_string())?;
         // x̂ = estimator.step(y)
         if let Some(est) = estimator.as_dyn() {
-            est.update(&Measurement {
+            let m = Measurement {
                 t,
                 i_cell: before.i_cell,
                 v_cell: before.v_cell,
-            })
-            .map_err(|e| format!("estimator at t = {t} s: {e}"))?;
-            estimates = Some(est.estimates());
+            };
+            let e = monitor
+                .update(est, &m)
+                .map_err(|e| format!("estimator at t = {t} s: {e}"))?;
+            estimates = Some(e);
         }
         // y = plant.step(u)
         plant.do_step(h).map_err(|e| e.to_string())?;
@@ -505,5 +522,7 @@ fn sample(
         iterations: decision.diagnostics.iterations,
         solve_time_us: decision.diagnostics.solve_time_us,
         fallback: fallback_name(decision),
+        e_loss_kj: before.e_loss,
+        voltage_error_var_v2: e.map_or(f64::NAN, |e| e.voltage_error_var_v2),
     }
 }

@@ -22,7 +22,7 @@ use crate::control::{
     Controller, ControllerInput, Fallback, Mpc, MpcMemory, MpcParams, Polish, SolveStatus,
 };
 use crate::estimation::{
-    Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, MultiScaleEkf,
+    Estimates, Estimator, EstimatorConfig, EstimatorStep, Measurement, Monitor, MultiScaleEkf,
     SequentialEstimator,
 };
 use crate::scenario::{DemandProfile, DriveCycle, Vehicle};
@@ -329,6 +329,8 @@ impl EstimatorState {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DigitalState {
     pub estimator: EstimatorState,
+    /// The estimator's consistency monitor (the SIC arm re-identifies when it fires).
+    pub monitor: Monitor,
     /// The start time (s): the first sample, and the drive cycle's time origin.
     pub start_time: f64,
     /// The MPCs' warm-start memory, in the order of the arm's MPCs.
@@ -425,6 +427,7 @@ impl DigitalController {
         let mut unit = Self {
             state: DigitalState {
                 estimator,
+                monitor: Monitor::new(cfg.estimator.monitor),
                 start_time: t0,
                 mpc: mpcs.iter().map(|(_, m)| m.memory()).collect(),
                 segment_t0: t0,
@@ -648,12 +651,15 @@ impl DigitalController {
             c.i_sc
         };
         if let Some(est) = self.state.estimator.as_dyn() {
-            est.update(&Measurement {
+            let m = Measurement {
                 t,
                 i_cell: y.i_cell,
                 v_cell: y.v_cell,
-            })
-            .map_err(|e| format!("estimator: {e}"))?;
+            };
+            self.state
+                .monitor
+                .update(est, &m)
+                .map_err(|e| format!("estimator: {e}"))?;
         }
         let d = &decision.diagnostics;
         *out = DigitalOutput {

@@ -218,6 +218,9 @@ fn run_loop(
                 2 => "rule_based_split".into(),
                 _ => String::new(),
             },
+            e_loss_kj: before.e_loss,
+            // The unit's outputs carry no innovation variance.
+            voltage_error_var_v2: f64::NAN,
         });
         result.final_measurement = y;
         if t - last_progress >= 10.0 {
