@@ -322,5 +322,29 @@ fn print_summary(s: &Summary, wall: f64, out: &Path) {
             pm(&b.rs_rms_reduction_percent, 1)
         );
     }
+    print_trust(s);
     println!("report: {}", out.join("report.md").display());
+}
+
+/// The consistency monitor's verdict on each arm's estimates, and what re-identifying cost.
+fn print_trust(s: &Summary) {
+    println!("trust of the estimates (consistency monitor, `[estimator.monitor]`):");
+    for a in &s.arms {
+        let Some(t) = &a.trust else { continue };
+        println!("  {:<16} {}", a.name, t.describe());
+        for r in &a.reidentifications {
+            println!(
+                "  {:<16}   re-identified: alarm at {:.0} s, {}, extra losses {}",
+                "",
+                r.alarm_s,
+                r.step3_again_s
+                    .map_or("not back in step 3 by the end".into(), |t| format!(
+                        "back in step 3 after {:.0} s",
+                        t - r.alarm_s
+                    )),
+                r.extra_loss_kj
+                    .map_or("n/a (no baseline arm)".into(), |e| format!("{e:+.1} kJ")),
+            );
+        }
+    }
 }

@@ -39,8 +39,8 @@ pub struct EstimatorConfig {
 /// Expected drift of the cell (`[estimator.drift]`). With a rate above zero, the sequential
 /// estimator keeps the filters of its finished steps running in step 3 (their random walks sized
 /// from the rate: over `memory_s` the walk spreads as far as the drift moves), instead of freezing
-/// their estimates; the joint and multi-scale EKFs widen their parameters' random walks the same
-/// way.
+/// their estimates; the joint EKF widens its parameters' random walks the same way (at their
+/// current estimates). The multi-scale EKF does not read it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DriftConfig {

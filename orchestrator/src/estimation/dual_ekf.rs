@@ -95,7 +95,7 @@ impl DualEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
-            innovation_var: f64::NAN,
+            innovation_var: 0.0,
             excited: false,
         })
     }

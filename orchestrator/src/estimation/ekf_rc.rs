@@ -113,7 +113,7 @@ impl RcEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
-            innovation_var: f64::NAN,
+            innovation_var: 0.0,
             excited: false,
         })
     }
@@ -172,7 +172,7 @@ impl RcEkf {
         self.innovation
     }
 
-    /// Predicted variance of [`Self::innovation`] (V²); NaN before the second sample.
+    /// Predicted variance of [`Self::innovation`] (V²); 0 before the second sample.
     pub fn innovation_var(&self) -> f64 {
         self.innovation_var
     }

@@ -47,6 +47,8 @@ pub struct JointEkf {
     iterations: usize,
     /// Random-walk intensities, per √s.
     q: V6,
+    /// The drift the filter expects: widens the parameters' walks at their current values.
+    drift: super::config::DriftConfig,
     x: V6,
     p: M6,
     i_prev: f64,
@@ -95,6 +97,7 @@ impl JointEkf {
             r: j.r_scale * cfg.model.v_noise_std_v.powi(2),
             iterations: j.iterations,
             q: j.random_walks(),
+            drift: cfg.drift,
             x: V6::from([
                 g.soc,
                 g.v_c_v,
@@ -108,7 +111,7 @@ impl JointEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
-            innovation_var: f64::NAN,
+            innovation_var: 0.0,
             excited: false,
         })
     }
@@ -144,7 +147,12 @@ impl JointEkf {
         let mut x = *x;
         x[Z] = s.z;
         x[VC] = s.v_c;
-        let p = f * p * f.transpose() + M6::from_diagonal(&self.q.component_mul(&self.q)) * dt;
+        let d = &self.drift;
+        let mut q = self.q;
+        q[RS] = q[RS].max(d.random_walk(x[RS], d.r_growth_per_hour));
+        q[RT] = q[RT].max(d.random_walk(x[RT], d.r_growth_per_hour));
+        q[IQ] = q[IQ].max(d.random_walk(x[IQ], d.q_fade_per_hour));
+        let p = f * p * f.transpose() + M6::from_diagonal(&q.component_mul(&q)) * dt;
         (x, p)
     }
 

@@ -103,7 +103,7 @@ impl RsKf {
             p: M::from_diagonal(&std0.component_mul(&std0)),
             t_prev: None,
             innovation: 0.0,
-            innovation_var: f64::NAN,
+            innovation_var: 0.0,
             excited: false,
         })
     }
@@ -144,7 +144,7 @@ impl RsKf {
         self.innovation
     }
 
-    /// Predicted variance of [`Self::innovation`] (V²); NaN before the second sample.
+    /// Predicted variance of [`Self::innovation`] (V²); 0 before the second sample.
     pub fn innovation_var(&self) -> f64 {
         self.innovation_var
     }

@@ -139,7 +139,7 @@ pub struct Estimates {
     pub voltage_error_v: f64,
     /// The filter's predicted variance of [`Self::voltage_error_v`] (V²): `H P⁻ Hᵀ + R`, the
     /// parameters' uncertainty included. NaN (null) where there is none yet. The consistency
-    /// monitor ([`monitor`]) tests the errors against it.
+    /// monitor ([`monitor`]) tests the errors against it; 0 or NaN: no prediction yet.
     pub voltage_error_var_v2: f64,
     /// Whether the parameter update was allowed at the last sample (excitation gate open).
     pub excited: bool,

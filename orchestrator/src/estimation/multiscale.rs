@@ -123,7 +123,7 @@ impl MultiScaleEkf {
             held_before: cfg.model.current_held_before,
             t_prev: None,
             innovation: 0.0,
-            innovation_var: f64::NAN,
+            innovation_var: 0.0,
             excited: false,
         })
     }

@@ -11,6 +11,7 @@ mod figures;
 mod headline;
 mod sections;
 mod study;
+mod trust;
 
 use crate::runner::config::RunConfig;
 use crate::runner::preflight::Preflight;
@@ -71,6 +72,7 @@ pub fn markdown(cfg: &RunConfig, s: &Summary) -> String {
     energy_section(&mut m, s);
     identification_section(&mut m, cfg, s);
     convergence_switched_section(&mut m, s);
+    trust::trust_section(&mut m, s);
     if let Some(st) = &s.across_seeds {
         super::seeds::section(&mut m, st);
     }

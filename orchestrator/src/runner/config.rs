@@ -152,14 +152,40 @@ pub const PAPER_SWITCHING: Switching = Switching::Cycles {
     step2_cycles: 1.0,
 };
 
+/// `table` laid over the built-in preset its `base` key names (without the key), or as it is.
+fn with_base(source: &str, mut table: toml::Table) -> Result<toml::Table, String> {
+    let Some(base) = table.remove("base") else {
+        return Ok(table);
+    };
+    let text = match base.as_str() {
+        Some("paper") => PAPER_PRESET,
+        Some("consistent-pack") => CONSISTENT_PACK_PRESET,
+        _ => {
+            return Err(format!(
+                "{source}: base = {base}: must be a built-in preset, \"paper\" or \"consistent-pack\""
+            ));
+        }
+    };
+    let mut merged: toml::Table = text.parse().map_err(|e| format!("base preset: {e}"))?;
+    merge(&mut merged, &table);
+    Ok(merged)
+}
+
 impl RunConfig {
     /// Parse TOML text (`source` names the file in errors), check every value and resolve the
     /// step durations given in drive cycles (the default) to seconds of the scenario's cycle.
+    ///
+    /// A file may start from a built-in preset with `base = "paper"` (or `"consistent-pack"`):
+    /// its tables are laid over that preset's, key by key, so it sets only what differs.
     pub fn from_toml(source: &str, text: &str) -> Result<Self, String> {
-        let mut cfg: RunConfig = toml::from_str(text).map_err(|e| format!("{source}: {e}"))?;
+        let table: toml::Table = text.parse().map_err(|e| format!("{source}: {e}"))?;
+        let table = with_base(source, table)?;
+        let mut cfg: RunConfig = table
+            .clone()
+            .try_into()
+            .map_err(|e| format!("{source}: {e}"))?;
         // A `[estimator.sequencer]` table without `switching` would otherwise get the
         // estimator's own default (seconds of the Manhattan cycle), not the paper's rule.
-        let table: toml::Table = text.parse().map_err(|e| format!("{source}: {e}"))?;
         let switching_set = table
             .get("estimator")
             .and_then(|e| e.get("sequencer"))
