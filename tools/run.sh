@@ -10,4 +10,4 @@ export PATH="$HOME/.cargo/bin:$PATH"
 tools/setup.sh --packaging
 cargo xtask package-fmu --platforms linux64
 cargo build --release -p orchestrator --bin hess
-./target/release/hess reproduce --fmu target/fmu/HessPlant.fmu --out out/reproduce "$@"
+./target/release/hess reproduce --fmu target/fmu/HessPlant.fmu --out out/reproduce --drift "$@"

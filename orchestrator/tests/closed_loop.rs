@@ -603,3 +603,37 @@ fn the_identification_study_is_in_the_summary_and_the_report() {
         assert!(report.contains(heading), "{heading}");
     }
 }
+
+/// The drift study (`hess drift`) on the paper preset, seeds 1–2: without drift the SIC arm
+/// raises no flag; at 30 %/h growth and 5 %/h fade, not told, it is flagged at the end of every
+/// seed and re-identifies; told, it tracks (SoC within 2 %, R_s within 2 mΩ RMS over the last
+/// cycle; measured: 0.16 ± 0.65 % and 0.76 mΩ over 10 seeds).
+#[test]
+fn drift_is_flagged_when_untracked_and_tracked_when_told() {
+    use orchestrator::report::drift::{Rate, study};
+    let mut cfg = RunConfig::from_toml("paper.toml", PAPER_PRESET).unwrap();
+    cfg.plant.fmu = support::plant_fmu();
+    let rates = [
+        Rate::parse("0/0").unwrap(),
+        Rate::parse("0.3/0.05").unwrap(),
+    ];
+    let st = study(&cfg, &rates, &[1, 2]).unwrap();
+    assert!(st.stopped_early.is_empty(), "{:?}", st.stopped_early);
+    let sic = |growth: f64, told: bool| {
+        st.entries
+            .iter()
+            .find(|e| e.estimator == "sic" && e.rate.r_growth_per_hour == growth && e.told == told)
+            .unwrap_or_else(|| panic!("sic at {growth} told={told}"))
+    };
+    let steady = sic(0.0, false);
+    assert_eq!(
+        steady.any_episode, 0,
+        "false alarm without drift: {steady:?}"
+    );
+    let untold = sic(0.3, false);
+    assert_eq!(untold.flagged_at_end, 2, "{untold:?}");
+    assert!(untold.reidentifications.mean >= 1.0, "{untold:?}");
+    let told = sic(0.3, true);
+    assert!(told.soc_final_error_percent.mean.abs() < 2.0, "{told:?}");
+    assert!(told.rs_last_cycle_rms_mohm.mean < 2.0, "{told:?}");
+}

@@ -20,6 +20,7 @@ const QUIET: Options = Options {
     preflight: true,
     timing: orchestrator::runner::experiment::Timing::Loop,
     seeds: 1,
+    drift: false,
 };
 
 fn config(preset: &str, text: &str, cycle: &str, cycles: usize) -> RunConfig {

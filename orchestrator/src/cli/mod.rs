@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod drift;
 mod identify;
 mod info;
 pub mod mpc;
@@ -42,6 +43,8 @@ enum Command {
     Tune(tune::Args),
     /// Replay estimators on a recorded cell log (an arm's samples.csv or a cycler CSV)
     Identify(identify::Args),
+    /// The identifying arms on a drifting cell at several rates, over seeds: tracking, flags, re-identification
+    Drift(drift::Args),
 }
 
 /// Parse the command line, run the subcommand, map its error to a message and exit code 1.
@@ -57,6 +60,7 @@ pub fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Identify(args) => identify::run(&args),
+        Command::Drift(args) => drift::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::Args as ClapArgs;
 
 use crate::report::reproduce::{Summary, write_report};
-use crate::report::seeds;
 use crate::report::stats::pm;
+use crate::report::{drift, seeds};
 use crate::runner::config::{PAPER_PRESET, RunConfig};
 use crate::runner::experiment::{Timing, arm_specs, run_arms_timed, write_arm};
 use crate::runner::plant::effective_parameters;
@@ -44,6 +44,10 @@ pub struct RunArgs {
     /// `plant.seed` on) and report each number as mean ± 95 % interval; 1: no rerun.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
     pub seeds: u16,
+    /// Also run the drift study (`hess drift` at its default rates, over the `--seeds`) and add
+    /// its section to the report and `drift` to `summary.json`.
+    #[arg(long)]
+    pub drift: bool,
 }
 
 #[derive(ClapArgs, Debug)]
@@ -66,6 +70,10 @@ pub struct ReproduceArgs {
     /// Noise seeds of the identification comparison over seeds (1: none).
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..))]
     pub seeds: u16,
+    /// Also run the drift study (`hess drift` at its default rates, over the `--seeds`) and add
+    /// its section to the report and `drift` to `summary.json` (about 11 s more on 2 cores).
+    #[arg(long)]
+    pub drift: bool,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
@@ -86,6 +94,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             preflight: !args.no_preflight,
             timing: args.timing,
             seeds: args.seeds,
+            drift: args.drift,
         },
     )
     .map(|_| ())
@@ -105,6 +114,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
         preflight: !args.no_preflight,
         timing: Timing::Loop,
         seeds: args.seeds,
+        drift: args.drift,
     };
     experiment(cfg, &args.out, opts).map(|_| ())
 }
@@ -146,6 +156,8 @@ pub struct Options {
     pub timing: Timing,
     /// Noise seeds of the identification comparison over seeds (1: none).
     pub seeds: u16,
+    /// Run the drift study too.
+    pub drift: bool,
 }
 
 /// Run, write everything, print the summary. An arm that failed mid-run still has its partial
@@ -190,7 +202,22 @@ pub fn experiment(cfg: RunConfig, out: &Path, opts: Options) -> Result<Summary, 
         }
     };
     let summary = write_report(out, &cfg, &demand, &specs, &results, &check, across_seeds)?;
+    let drift_study = match opts.drift {
+        false => None,
+        true => {
+            if !quiet {
+                eprintln!("drift study ({} seeds) …", opts.seeds);
+            }
+            let seeds = seeds::seeds_from(&cfg, opts.seeds.into());
+            let st = drift::study(&cfg, &drift::DEFAULT_RATES, &seeds)?;
+            drift::append_to_report(out, &st)?;
+            Some(st)
+        }
+    };
     print_summary(&summary, started.elapsed().as_secs_f64(), out);
+    if let Some(st) = &drift_study {
+        drift::print_sic(st);
+    }
     let failures: Vec<String> = summary
         .arms
         .iter()

@@ -449,6 +449,8 @@ pub struct SequencerConfig {
     /// configured duration ends, then step 3 again (its SoC and capacity filter running
     /// throughout).
     pub reidentify: bool,
+    /// Also re-identify every this many seconds of step 3 (0: only on an alarm).
+    pub reidentify_period_s: f64,
     pub step1: ConvergenceTest,
     pub step2: ConvergenceTest,
     pub step3: ConvergenceTest,
@@ -463,6 +465,7 @@ impl Default for SequencerConfig {
                 step2_s: 1090.0,
             },
             reidentify: true,
+            reidentify_period_s: 0.0,
             step1: ConvergenceTest {
                 window_s: 50.0,
                 max_rel_change: 0.01,
@@ -613,6 +616,10 @@ impl EstimatorConfig {
             ("joint.inv_q_rw_per_ah", j.inv_q_rw_per_ah),
             ("drift.r_growth_per_hour", self.drift.r_growth_per_hour),
             ("drift.q_fade_per_hour", self.drift.q_fade_per_hour),
+            (
+                "sequencer.reidentify_period_s",
+                self.sequencer.reidentify_period_s,
+            ),
         ]
     }
 

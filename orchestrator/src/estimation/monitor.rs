@@ -285,6 +285,18 @@ impl Monitor {
         &self.trust
     }
 
+    /// The state of the estimates now, for each sample's record: `flagged` (an episode open),
+    /// `settling` (the filter in charge not yet tested), `ok`.
+    pub fn status(&self, t: f64) -> &'static str {
+        if !self.trust.flagged_now().is_empty() {
+            "flagged"
+        } else if self.filter.is_none() || t - self.filter_start < self.cfg.settle_s {
+            "settling"
+        } else {
+            "ok"
+        }
+    }
+
     /// The limit of a window's mean NIS over `n` samples: the `χ²(n)` quantile `z` deviates up,
     /// by Wilson and Hilferty's cube-root approximation, over `n`.
     pub fn nis_mean_limit(n: usize, z: f64) -> f64 {

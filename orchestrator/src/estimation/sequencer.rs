@@ -11,7 +11,8 @@
 //!   their estimates on at every sample; without, `R̂_s` is fixed once step 1 ends and `R̂_t, τ̂`
 //!   once step 2 ends (the paper);
 //! - when the monitor finds step 3 inconsistent ([`Estimator::on_alarm`]) and
-//!   `sequencer.reidentify` is on, the sequence re-enters step 1 from the current estimates, then
+//!   `sequencer.reidentify` is on (or every `sequencer.reidentify_period_s` of step 3), the
+//!   sequence re-enters step 1 from the current estimates, then
 //!   step 2, each until its convergence test passes or its duration ends, then step 3 again; the
 //!   step-3 filter (SoC, capacity) keeps running throughout, so the SoC is never lost.
 
@@ -281,6 +282,12 @@ impl SequentialEstimator {
         }
     }
 
+    /// Whether a periodic re-identification is due after `elapsed` s of step 3.
+    fn period_due(&self, elapsed: f64) -> bool {
+        let period = self.cfg.sequencer.reidentify_period_s;
+        period > 0.0 && elapsed >= period - 1e-6
+    }
+
     /// The next step begins at `m` (its filter primed on it).
     fn advance(&mut self, m: &Measurement) -> Result<(), EstimationError> {
         let (r_s, r_t, tau) = self.current();
@@ -409,6 +416,8 @@ impl SequentialEstimator {
         }
         if self.step_ends(m.t, start, converged) {
             self.advance(m)?;
+        } else if self.stage == Stage::Three && self.period_due(m.t - start) {
+            self.alarm = Some(m.t);
         }
         self.t_prev = Some(m.t);
         Ok(())
@@ -494,11 +503,19 @@ mod tests {
     /// sampled at 1 s with 1 mV noise; `r_s_at(t)` its ohmic resistance. The sequential estimator
     /// (steps of 1000 s) runs under the monitor; returns it and the monitor.
     fn run(seed: u64, t_end: f64, r_s_at: impl Fn(f64) -> f64) -> (SequentialEstimator, Monitor) {
+        run_with(EstimatorConfig::default(), seed, t_end, r_s_at)
+    }
+
+    fn run_with(
+        mut cfg: EstimatorConfig,
+        seed: u64,
+        t_end: f64,
+        r_s_at: impl Fn(f64) -> f64,
+    ) -> (SequentialEstimator, Monitor) {
         let model = CellModel {
             ocv: OcvModel::default(),
             eta: 0.98,
         };
-        let mut cfg = EstimatorConfig::default();
         cfg.sequencer.switching = Switching::Durations {
             step1_s: 1000.0,
             step2_s: 1000.0,
@@ -539,6 +556,25 @@ mod tests {
         assert!(monitor.trust().episodes.is_empty(), "{:?}", monitor.trust());
         assert!(est.reidentifications().is_empty());
         assert!((est.estimates().r_s_hat - 0.1).abs() < 1e-3);
+    }
+
+    /// With a period, step 3 is left for a re-identification every `reidentify_period_s`, and
+    /// comes back (a steady cell: no flag on the way).
+    #[test]
+    fn a_period_reidentifies_without_an_alarm() {
+        let seed = crate::test_seed::test_seed("a_period_reidentifies_without_an_alarm", 0x9e51);
+        let mut cfg = EstimatorConfig::default();
+        cfg.sequencer.reidentify_period_s = 1500.0;
+        let (est, monitor) = run_with(cfg, seed, 6000.0, |_| 0.1);
+        let re = est.reidentifications();
+        println!("{re:?}");
+        // Step 3 from 2000 s: periods end at 3500 s, then 1500 s after each return.
+        assert!(
+            !re.is_empty() && (re[0].alarm_s - 3500.0).abs() < 1.5,
+            "{re:?}"
+        );
+        assert!(re[0].step3_start_s.is_some(), "{re:?}");
+        assert!(monitor.trust().episodes.is_empty(), "{:?}", monitor.trust());
     }
 
     /// `R_s` steps up by 20 % at 4000 s, in step 3 (the estimate frozen since 1000 s): flagged

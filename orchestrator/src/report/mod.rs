@@ -1,5 +1,6 @@
 //! Results: figures (PNG), spectra, and the Markdown report comparing our numbers with the paper's.
 
+pub mod drift;
 pub mod identification;
 pub mod metrics;
 pub mod plot;

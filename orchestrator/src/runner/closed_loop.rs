@@ -121,6 +121,9 @@ pub struct Sample {
     /// The variance the estimator predicted for `voltage_error_v` (V²): `voltage_error_v² /
     /// voltage_error_var_v2` is what the consistency monitor tests.
     pub voltage_error_var_v2: f64,
+    /// The consistency monitor on the estimates at `t`: `ok`, `settling` (their filter not yet
+    /// tested), `flagged` (see `summary.json` `arms[].trust`); empty without an estimator.
+    pub trust: &'static str,
 }
 
 /// Result of a run: the samples, the applied inputs, the final measurement, and the error that
@@ -366,6 +369,7 @@ fn simulate(
     result.initial_measurement = y;
     let mut estimates = estimator.as_dyn().map(|e| e.estimates());
     let mut i_b_old = 0.0;
+    let mut trust = "";
     let mut t = 0.0;
     // Communication points t = t_segment + n·T_s (multiplied, not accumulated), restarted when
     // the sample time changes.
@@ -426,6 +430,7 @@ fn simulate(
                 .update(est, &m)
                 .map_err(|e| format!("estimator at t = {t} s: {e}"))?;
             estimates = Some(e);
+            trust = monitor.status(t);
         }
         // y = plant.step(u)
         plant.do_step(h).map_err(|e| e.to_string())?;
@@ -439,9 +444,13 @@ fn simulate(
             before: &before,
             after: &y,
         };
-        result
-            .samples
-            .push(sample(&interval, name, &decision, estimates, truth));
+        result.samples.push(sample(
+            &interval,
+            name,
+            &decision,
+            (estimates, trust),
+            truth,
+        ));
         result.final_measurement = y;
         segment_n += 1;
         t = t_next;
@@ -470,7 +479,7 @@ fn sample(
     iv: &Interval,
     controller: &'static str,
     decision: &Decision,
-    estimates: Option<Estimates>,
+    (estimates, trust): (Option<Estimates>, &'static str),
     truth: &Truth,
 ) -> Sample {
     let (before, y, h, i_sc) = (iv.before, iv.after, iv.h, iv.i_sc);
@@ -524,5 +533,6 @@ fn sample(
         fallback: fallback_name(decision),
         e_loss_kj: before.e_loss,
         voltage_error_var_v2: e.map_or(f64::NAN, |e| e.voltage_error_var_v2),
+        trust,
     }
 }

@@ -221,6 +221,7 @@ fn run_loop(
             e_loss_kj: before.e_loss,
             // The unit's outputs carry no innovation variance.
             voltage_error_var_v2: f64::NAN,
+            trust: "",
         });
         result.final_measurement = y;
         if t - last_progress >= 10.0 {
