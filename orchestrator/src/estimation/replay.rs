@@ -6,8 +6,8 @@
 use serde::Serialize;
 
 use super::{
-    Estimates, EstimationError, Estimator, EstimatorConfig, JointEkf, Measurement, MultiScaleEkf,
-    SequentialEstimator, Switching,
+    Estimates, EstimationError, Estimator, EstimatorConfig, JointEkf, Measurement, Monitor,
+    MultiScaleEkf, SequentialEstimator, Switching, Trust,
 };
 
 /// Which estimator.
@@ -79,17 +79,28 @@ pub fn replay(
     cfg: &EstimatorConfig,
     trace: &Trace,
 ) -> Result<Vec<Estimates>, EstimationError> {
+    replay_monitored(method, cfg, trace).map(|(est, _)| est)
+}
+
+/// [`replay`] under the consistency monitor: the estimates and what the monitor saw. A replay
+/// never re-identifies (`sequencer.reidentify` off: the recording has no injection to offer).
+pub fn replay_monitored(
+    method: Method,
+    cfg: &EstimatorConfig,
+    trace: &Trace,
+) -> Result<(Vec<Estimates>, Trust), EstimationError> {
     let mut cfg = cfg.clone();
     cfg.sequencer.switching = trace.switching;
+    cfg.sequencer.reidentify = false;
+    cfg.sequencer.reidentify_period_s = 0.0;
     let mut est = method.build(&cfg)?;
-    trace
+    let mut monitor = Monitor::new(cfg.monitor);
+    let estimates = trace
         .samples
         .iter()
-        .map(|s| {
-            est.update(&s.m)?;
-            Ok(est.estimates())
-        })
-        .collect()
+        .map(|s| monitor.update(est.as_mut(), &s.m))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((estimates, monitor.trust().clone()))
 }
 
 /// A time window `[from_s, to_s)`.
@@ -166,6 +177,9 @@ pub struct ReplayErrors {
     pub tau_final_s: f64,
     pub q_final_ah: f64,
     pub soc_final_error: f64,
+    /// The consistency monitor had an episode open at the end (set by the caller from
+    /// [`replay_monitored`]; `errors` leaves it `false`).
+    pub flagged_at_end: bool,
 }
 
 /// RMS and last error of `f = (estimate, truth)` over the samples in `w`.
@@ -218,5 +232,6 @@ pub fn errors(trace: &Trace, est: &[Estimates], w: &StepWindows) -> ReplayErrors
         tau_final_s: tau_last.0,
         q_final_ah: q_last.0,
         soc_final_error: soc_fin,
+        flagged_at_end: false,
     }
 }

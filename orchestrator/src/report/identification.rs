@@ -14,8 +14,8 @@ use serde::Serialize;
 
 use super::stats::MeanCi;
 use crate::estimation::fisher::{self, Bound};
-use crate::estimation::replay::{ReplayErrors, Span, StepWindows, errors};
-use crate::estimation::{EstimatorConfig, Method, Trace, replay};
+use crate::estimation::replay::{ReplayErrors, Span, StepWindows, errors, replay_monitored};
+use crate::estimation::{EstimatorConfig, Method, Trace};
 use crate::runner::config::RunConfig;
 use crate::runner::{ArmResult, ArmSpec};
 use crate::tune::{Recording, Target};
@@ -88,6 +88,8 @@ pub struct StudyEntry {
     pub spread_over_bound: Bound,
     /// Seeds whose replay failed (`seed: error`); left out of the means.
     pub failed: Vec<String>,
+    /// Seeds whose estimates the consistency monitor flagged at the end (an episode open).
+    pub flagged_seeds: usize,
 }
 
 /// The bound of one recording's window (mean over the seeds).
@@ -184,8 +186,11 @@ pub fn study(
             let rec = &recordings[k];
             let trace = &rec.traces.iter().find(|(r, _)| r == &target.recording)?.1;
             Some(
-                replay(target.method, est_cfg, trace)
-                    .map(|est| errors(trace, &est, &rec.windows))
+                replay_monitored(target.method, est_cfg, trace)
+                    .map(|(est, trust)| ReplayErrors {
+                        flagged_at_end: !trust.flagged_now().is_empty(),
+                        ..errors(trace, &est, &rec.windows)
+                    })
                     .map_err(|e| format!("seed {}: {e}", rec.seed)),
             )
         })
@@ -281,6 +286,7 @@ fn entry(
             soc_end_percent: ratio(spread.soc_end_percent, b3, |b| b.soc_end_percent),
         },
         failed,
+        flagged_seeds: ok.iter().filter(|e| e.flagged_at_end).count(),
     }
 }
 

@@ -28,6 +28,8 @@ pub struct ArmOverSeeds {
     pub rs_convergence_s: MeanCi,
     pub internal_energy_kj: MeanCi,
     pub loss_kj: MeanCi,
+    /// Seeds whose final estimates the consistency monitor flags (an episode open at the end).
+    pub flagged_seeds: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -56,6 +58,7 @@ struct Scored {
     name: String,
     id: Identification,
     energy: metrics::EnergySummary,
+    flagged: bool,
 }
 
 /// The seeds of a study of `count` runs starting at the configuration's own seed.
@@ -98,6 +101,10 @@ pub fn study(cfg: &RunConfig, seeds: &[i32]) -> Result<SeedStudy, String> {
                     name,
                     id,
                     energy: metrics::energy(&r[k]),
+                    flagged: r[k]
+                        .trust
+                        .as_ref()
+                        .is_some_and(|t| !t.flagged_now().is_empty()),
                 }),
             }
         }
@@ -131,6 +138,10 @@ pub fn study(cfg: &RunConfig, seeds: &[i32]) -> Result<SeedStudy, String> {
             rs_convergence_s: over(name, &|s| s.id.rs_convergence_s),
             internal_energy_kj: over(name, &|s| Some(s.energy.internal_kj)),
             loss_kj: over(name, &|s| Some(s.energy.loss_kj)),
+            flagged_seeds: per_seed
+                .iter()
+                .filter(|seed| seed.iter().any(|s| s.name == name && s.flagged))
+                .count(),
         })
         .collect();
     let reduction = |against: &str| {
@@ -211,6 +222,16 @@ pub fn section(m: &mut String, st: &SeedStudy) {
         let cells: Vec<String> = st.arms.iter().map(|a| pm(field(a), digits)).collect();
         let _ = writeln!(m, "| {what} | {} |", cells.join(" | "));
     }
+    let flagged: Vec<String> = st
+        .arms
+        .iter()
+        .map(|a| format!("{}/{}", a.flagged_seeds, st.seeds.len()))
+        .collect();
+    let _ = writeln!(
+        m,
+        "| flagged at the end (seeds; section \"Trust of the estimates\") | {} |",
+        flagged.join(" | ")
+    );
     if let Some(r) = &st.rs_rms_reduction_vs_tuned_percent {
         let _ = writeln!(
             m,

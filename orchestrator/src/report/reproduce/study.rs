@@ -78,13 +78,15 @@ fn estimator_table(m: &mut String, st: &IdentificationStudy) {
     let _ = writeln!(
         m,
         "### What the estimator buys (per recording)\n\n\
-         | recording | estimator | R_s RMS (mΩ) | R_t RMS (mΩ) | τ RMS (s) | SoC RMS (%) | SoC final (%) | Q final (Ah) |\n\
-         |---|---|---|---|---|---|---|---|"
+         The last column: seeds whose final estimates the consistency monitor flags (an episode \
+         still open at the end; section \"Trust of the estimates\").\n\n\
+         | recording | estimator | R_s RMS (mΩ) | R_t RMS (mΩ) | τ RMS (s) | SoC RMS (%) | SoC final (%) | Q final (Ah) | flagged |\n\
+         |---|---|---|---|---|---|---|---|---|"
     );
     for e in &st.entries {
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
             recording(e.data),
             label(e),
             pm(&e.rs_rms_mohm, 2),
@@ -93,6 +95,8 @@ fn estimator_table(m: &mut String, st: &IdentificationStudy) {
             pm(&e.soc_rms_percent, 3),
             pm(&e.soc_final_error_percent, 3),
             pm(&e.q_final_error_ah, 4),
+            e.flagged_seeds,
+            e.n_seeds,
         );
     }
     for e in st.entries.iter().filter(|e| !e.failed.is_empty()) {
