@@ -16,8 +16,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::estimation::monitor::Reason;
 use crate::estimation::replay::{ReplayErrors, StepWindows, errors};
-use crate::estimation::{Estimates, EstimatorConfig, Method, Switching, Trace};
+use crate::estimation::{Estimates, EstimatorConfig, Method, Monitor, Switching, Trace, Trust};
 use crate::report::plot::{Panel, Series, figure};
 
 /// A CSV file opened with its header (cells trimmed); errors name the file.
@@ -110,21 +111,65 @@ pub fn check_sample_times(trace: &Trace, jobs: &[Job]) -> Result<(), String> {
     Ok(())
 }
 
-fn run_one(job: &Job, trace: &Trace) -> (Vec<Estimates>, Option<String>) {
+/// One job's replay under the consistency monitor (never re-identifying: a log has no injection
+/// to offer), up to the first sample it refuses.
+fn run_one(job: &Job, trace: &Trace) -> Run {
     let mut cfg = job.config.clone();
     cfg.sequencer.switching = trace.switching;
+    cfg.sequencer.reidentify = false;
+    cfg.sequencer.reidentify_period_s = 0.0;
+    let mut monitor = Monitor::new(cfg.monitor);
     let mut est = match job.method.build(&cfg) {
         Ok(e) => e,
-        Err(e) => return (Vec::new(), Some(format!("configuration: {e}"))),
+        Err(e) => {
+            return (
+                Vec::new(),
+                Some(format!("configuration: {e}")),
+                Trust::default(),
+            );
+        }
     };
     let mut out = Vec::with_capacity(trace.samples.len());
     for s in &trace.samples {
-        if let Err(e) = est.update(&s.m) {
-            return (out, Some(format!("at t = {} s: {e}", s.m.t)));
+        match monitor.update(est.as_mut(), &s.m) {
+            Ok(e) => out.push(e),
+            Err(e) => {
+                let why = format!("at t = {} s: {e}", s.m.t);
+                return (out, Some(why), monitor.trust().clone());
+            }
         }
-        out.push(est.estimates());
     }
-    (out, None)
+    (out, None, monitor.trust().clone())
+}
+
+/// A job's estimates after each sample, why it stopped early, what the monitor saw.
+type Run = (Vec<Estimates>, Option<String>, Trust);
+
+/// The monitor's open episodes as flags, one per estimate named.
+fn monitor_flags(trust: &Trust) -> Vec<Flag> {
+    trust
+        .episodes
+        .iter()
+        .filter(|e| e.until_s.is_none())
+        .flat_map(|e| {
+            let why = match e.reason {
+                Reason::Inconsistent => format!(
+                    "inconsistent with the voltage since {:.0} s (window mean NIS {:.2} > {:.2}; \
+                     `[estimator.monitor]`)",
+                    e.from_s, e.value, e.limit
+                ),
+                Reason::Implausible => format!(
+                    "outside its plausible range since {:.0} s ({:.4} beyond {:.4}; \
+                     `[estimator.monitor.plausible]`)",
+                    e.from_s, e.value, e.limit
+                ),
+            };
+            e.estimates.iter().map(move |q| Flag {
+                estimate: q.name(),
+                why: why.clone(),
+            })
+        })
+        .collect()
 }
 
 /// The flags of one estimator's run.
@@ -198,13 +243,12 @@ pub fn identify(
     let trace = &log.trace;
     check_sample_times(trace, jobs)?;
     let windows = StepWindows::of_trace(trace);
-    let runs: Vec<(Vec<Estimates>, Option<String>)> =
-        jobs.iter().map(|j| run_one(j, trace)).collect();
+    let runs: Vec<Run> = jobs.iter().map(|j| run_one(j, trace)).collect();
     let has_truth = !log.truth.is_empty();
     let estimators = jobs
         .iter()
         .zip(&runs)
-        .map(|(job, (est, stopped))| {
+        .map(|(job, (est, stopped, monitor))| {
             let last = est.last();
             let pick = |f: fn(&Estimates) -> f64| last.map_or(f64::NAN, f);
             EstimatorResult {
@@ -219,7 +263,7 @@ pub fn identify(
                     (true, Some(w), None) => Some(errors(trace, est, w)),
                     _ => None,
                 },
-                trust: trust(job, est, stopped),
+                trust: [trust(job, est, stopped), monitor_flags(monitor)].concat(),
                 stopped: stopped.clone(),
             }
         })
@@ -249,7 +293,7 @@ pub fn identify(
     Ok(summary)
 }
 
-fn estimates_csv(trace: &Trace, jobs: &[Job], runs: &[(Vec<Estimates>, Option<String>)]) -> String {
+fn estimates_csv(trace: &Trace, jobs: &[Job], runs: &[Run]) -> String {
     const FIELDS: [&str; 6] = [
         "r_s_hat",
         "r_t_hat",
@@ -267,7 +311,7 @@ fn estimates_csv(trace: &Trace, jobs: &[Job], runs: &[(Vec<Estimates>, Option<St
     s.push('\n');
     for (k, sample) in trace.samples.iter().enumerate() {
         let _ = write!(s, "{},{},{}", sample.m.t, sample.m.i_cell, sample.m.v_cell);
-        for (est, _) in runs {
+        for (est, _, _) in runs {
             match est.get(k) {
                 Some(e) => {
                     for v in [
@@ -293,7 +337,7 @@ fn plot(
     path: &Path,
     trace: &Trace,
     jobs: &[Job],
-    runs: &[(Vec<Estimates>, Option<String>)],
+    runs: &[Run],
     has_truth: bool,
 ) -> Result<(), String> {
     type Field = fn(&Estimates) -> f64;
@@ -310,7 +354,7 @@ fn plot(
             let mut series: Vec<Series> = jobs
                 .iter()
                 .zip(runs)
-                .map(|(j, (est, _))| {
+                .map(|(j, (est, _, _))| {
                     let pts = trace.samples.iter().zip(est).map(|(s, e)| (s.m.t, f(e)));
                     Series::line(j.method.key(), pts.collect())
                 })
