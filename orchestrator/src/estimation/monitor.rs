@@ -254,6 +254,9 @@ pub struct Verdict {
     pub inconsistency_raised: bool,
 }
 
+/// The fewest samples a window is tested on.
+const MIN_SAMPLES: usize = 10;
+
 /// The monitor itself: feed it every [`Estimates`] of a run, in order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Monitor {
@@ -355,8 +358,9 @@ impl Monitor {
             let (_, old) = self.window.pop_front().expect("non-empty");
             self.nis_sum -= old;
         }
-        // A full window only: the test is over `window_s` of data.
-        if t - self.filter_start < self.cfg.settle_s + self.cfg.window_s - 1e-9 {
+        // From MIN_SAMPLES on: the limit is the χ²(n) quantile for the n the window holds, so a
+        // window filling up after the settling is tested at its own size.
+        if self.window.len() < MIN_SAMPLES {
             return Verdict::default();
         }
         // Re-summed now and then against the running sum's rounding.
