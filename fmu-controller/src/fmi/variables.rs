@@ -191,6 +191,11 @@ pub fn key_range(path: &[String]) -> Option<Option<(f64, f64)>> {
         "frontal_area_m2" => r(0.0, 1e3),
         "rolling_coefficient" => r(0.0, 1.0),
         "air_density" => r(0.0, 100.0),
+        "r_growth_per_hour" | "q_fade_per_hour" => r(0.0, 1.0),
+        "memory_s" | "settle_s" | "reidentify_period_s" => r(0.0, 1e9),
+        "nis_z" => r(1e-3, 100.0),
+        "r_s_min_ohm" | "r_s_max_ohm" | "r_t_min_ohm" | "r_t_max_ohm" => r(0.0, 100.0),
+        "q_min_ah" | "q_max_ah" => r(1e-6, 1e6),
         l if l.contains("_std0") || l.ends_with("_rw") || l.contains("_rw_") => r(0.0, 1e6),
         _ => None,
     }
