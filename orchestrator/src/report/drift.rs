@@ -12,9 +12,9 @@ use serde::Serialize;
 
 use super::metrics::reidentification_costs;
 use super::stats::{MeanCi, pm};
-use crate::estimation::monitor::{Monitor, Quantity};
-use crate::estimation::replay::Trace;
-use crate::estimation::{Estimates, Estimator, EstimatorStep, Method, Trust};
+use crate::estimation::monitor::Quantity;
+use crate::estimation::replay::{Trace, replay_monitored};
+use crate::estimation::{Estimates, EstimatorStep, Method, Trust};
 use crate::runner::config::RunConfig;
 use crate::runner::experiment::{arm_specs, run_arms};
 use crate::runner::{ArmResult, ArmSpec};
@@ -314,15 +314,9 @@ fn joint_replay(
         est_cfg.drift = cfg.estimator.drift;
     }
     let trace = r.trace(seed, spec.estimator_config.sequencer.switching);
-    let mut est = Method::Joint.build(&est_cfg).map_err(|e| e.to_string())?;
-    let mut monitor = Monitor::new(est_cfg.monitor);
-    let estimates = trace
-        .samples
-        .iter()
-        .map(|s| monitor.update(est.as_mut() as &mut dyn Estimator, &s.m))
-        .collect::<Result<Vec<_>, _>>()
+    let (estimates, trust) = replay_monitored(Method::Joint, &est_cfg, &trace)
         .map_err(|e| format!("joint EKF on {}: {e}", spec.name))?;
-    Ok(of_replay(&trace, &estimates, monitor.trust().clone()))
+    Ok(of_replay(&trace, &estimates, trust))
 }
 
 /// Run the study: every rate, told and not (once for a zero rate), every seed.
