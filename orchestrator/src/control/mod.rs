@@ -4,35 +4,28 @@
 //! [`Command`] of the returned [`Decision`]. The conic formulation is described in
 //! `FORMULATION.md` next to this file.
 //!
-//! | file | what it is |
+//! Three layers, each using only those below it:
+//!
+//! | folder / file | what it is |
 //! |---|---|
+//! | `mod.rs` | the interface: [`ControllerInput`], [`Command`], [`Decision`] and its diagnostics, [`Controller`] |
 //! | `params.rs` | Table I limits, Sec. IV-A presets, injection mode, solver settings |
-//! | `problem.rs` | variable layout and the conic data (P, q, A, b, cones) of one step |
-//! | `sparse.rs` | fixed-pattern CSC assembly (so data can be updated in place) |
-//! | `plan.rs` | a plan in the paper's variables: SC voltages, currents, objective, checks |
-//! | `nlp.rs` | the same step as a smooth problem in (i_b, I_ex, p_k, s), exact derivatives |
-//! | `active_set.rs` | KKT solve on a fixed active set and its optimality certificate |
-//! | `fallback.rs` | previous plan shifted, bounded rule-based split |
-//! | `mpc.rs` | the controller: warm active set, else Clarabel (built once) + polish, else fallback |
+//! | `problem/` | the step's problem stated twice, conic (for Clarabel) and smooth (for the rest), and a plan in the paper's variables |
+//! | `solvers/` | the active-set path and its certificate, our interior point, Clarabel |
+//! | `controller/` | [`Mpc`]: the solvers in order, the fallbacks, the memory between steps |
 
-mod active_set;
-mod dense;
-mod fallback;
-mod ipm;
-mod mpc;
-mod nlp;
+mod controller;
 mod params;
-mod plan;
 mod problem;
-mod search;
-mod sparse;
+mod solvers;
 
 use serde::{Deserialize, Serialize};
 
-pub use active_set::Reject;
-pub use mpc::{Mpc, MpcMemory, RecentMemory, WarmMemory};
+pub use controller::{Mpc, MpcMemory};
 pub use params::{HessLimits, Injection, MpcParams, SolverSettings};
-pub use plan::{Plan, PlanCheck};
+pub use problem::plan::{Plan, PlanCheck};
+pub use solvers::active_set::Reject;
+pub use solvers::search::{RecentMemory, WarmMemory};
 
 /// What the controller is given each sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -102,7 +95,7 @@ pub enum SolvePath {
     ColdActiveSet,
     /// Clarabel's interior-point solve (see [`Polish`] for what happened after it).
     Clarabel,
-    /// Our own interior-point method on the smooth problem (`ipm.rs`), when neither kind of
+    /// Our own interior-point method on the smooth problem (`solvers/ipm.rs`), when neither kind of
     /// active-set guess certified: its solution polished and certified; Clarabel did not run.
     InteriorPoint,
 }

@@ -6,8 +6,9 @@
 
 use clarabel::solver::SupportedConeT;
 
-use super::params::{Injection, MpcParams};
 use super::sparse::Triplets;
+use super::{StepData, cosines, sc_voltage_bounds, soc_b_bounds, v_ref};
+use crate::control::params::{Injection, MpcParams};
 
 /// Scales of the solver variables (solver value × scale = value in the unit named).
 pub const S_IB: f64 = 100.0; // A
@@ -19,52 +20,6 @@ pub const S_A: f64 = 100.0; // kW
 pub const S_S: f64 = 100.0; // kW
 /// Cost scale: the solver minimises J / J_S (J in W-equivalent cost units).
 pub const J_S: f64 = 1000.0;
-
-/// Data of one step, already validated.
-#[derive(Debug, Clone, Copy)]
-pub struct StepData {
-    pub t: f64,
-    pub p_demand_kw: f64,
-    pub soc_b: f64,
-    pub v_sc: f64,
-    pub r_s_hat: f64,
-}
-
-/// Reference SC voltage 0.9 v_SC,max (V).
-pub fn v_ref(p: &MpcParams) -> f64 {
-    0.9 * p.limits.v_sc_max
-}
-
-/// SC voltage band (V), relaxed to include the measured voltage so the problem stays feasible
-/// when the SC is already outside its band (it may then not move further out).
-pub fn sc_voltage_bounds(p: &MpcParams, v0: f64) -> (f64, f64) {
-    let l = &p.limits;
-    (
-        (l.soc_sc_min * l.v_sc_max).min(v0),
-        (l.soc_sc_max * l.v_sc_max).max(v0),
-    )
-}
-
-/// Battery SoC band, relaxed in the same way.
-pub fn soc_b_bounds(p: &MpcParams, soc_b: f64) -> (f64, f64) {
-    (p.limits.soc_b_min.min(soc_b), p.limits.soc_b_max.max(soc_b))
-}
-
-/// Cosines `c_k = cos(2π f (t + k T_s))`, k = 0..N−1, at absolute time.
-pub fn cosines(p: &MpcParams, t: f64) -> Vec<f64> {
-    let mut c = Vec::with_capacity(p.horizon);
-    cosines_into(p, t, &mut c);
-    c
-}
-
-/// [`cosines`] into `c` (overwritten, its storage reused).
-pub fn cosines_into(p: &MpcParams, t: f64, c: &mut Vec<f64>) {
-    let f = p.injection.f_hz();
-    c.clear();
-    c.extend(
-        (0..p.horizon).map(|k| (2.0 * std::f64::consts::PI * f * (t + k as f64 * p.ts)).cos()),
-    );
-}
 
 /// Index layout of the solver variables and the row counts of each cone block.
 #[derive(Debug, Clone)]

@@ -1,27 +1,26 @@
-//! The controller: one Clarabel solver built at construction, its data overwritten each step with
-//! `update_P/q/A/b` (the sparsity pattern and the cones never change, FORMULATION.md).
+//! The controller: the warm active set, else our interior point, else Clarabel (built once) +
+//! polish, else a fallback; it keeps what the next step's solve starts from.
 
 use std::cell::OnceCell;
 use std::time::Instant;
 
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
-
-use super::active_set::{self, ActiveSet};
 use super::fallback::{self, StoredPlan};
-use super::ipm;
-use super::nlp::Nlp;
-use super::params::MpcParams;
-use super::plan::Plan;
-use super::problem::{self, Layout, ProblemData, S_IB, S_IEX, S_P, S_S, StepData};
-use super::search::{Polisher, SetMemory, cold_start};
-use super::sparse::Pattern;
-use super::{
-    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Polish, SolvePath,
-    SolveStatus,
+use crate::control::params::MpcParams;
+use crate::control::problem::StepData;
+use crate::control::problem::feasible;
+use crate::control::problem::plan::Plan;
+use crate::control::problem::smooth::Nlp;
+use crate::control::solvers::active_set::{self, ActiveSet};
+use crate::control::solvers::clarabel::Clarabel;
+use crate::control::solvers::ipm;
+use crate::control::solvers::search::{Polisher, RecentMemory, SetMemory, WarmMemory, cold_start};
+use crate::control::{
+    Command, ControlError, Controller, ControllerInput, Decision, Diagnostics, Fallback, Polish,
+    SolvePath, SolveStatus,
 };
 
 /// Our interior-point method runs up to this horizon (the largest the bench measures; its
-/// Newton matrix is dense, of order N + 3, its rows O(N) each: `ipm.rs`). Cold median on the
+/// Newton matrix is dense, of order N + 3, its rows O(N) each: `solvers/ipm.rs`). Cold median on the
 /// bench's instances, ours / Clarabel, each + polish (`benches/mpc.rs`, one run, this VM):
 /// 557–928 / 1863–3127 µs at N = 50, 2384–3470 / 4321–6740 µs at N = 100. (It was 20 while the
 /// Newton matrix was of order 2N + 3 with O(N³) assembly: 4.0–4.7 against 2.0–2.2 ms at N = 50.)
@@ -38,24 +37,6 @@ pub struct MpcMemory {
     pub recent: Vec<RecentMemory>,
 }
 
-/// A recently certified active set and the demand it was certified at (kW).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RecentMemory {
-    pub sigma: Vec<i8>,
-    pub balance: bool,
-    pub ineqs: Vec<usize>,
-    pub p_demand_kw: f64,
-}
-
-/// A certified active set with its multipliers (see `active_set.rs`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct WarmMemory {
-    pub sigma: Vec<i8>,
-    pub balance: bool,
-    pub ineqs: Vec<usize>,
-    pub y: Vec<f64>,
-}
-
 /// How a solution was obtained (the solver-side part of [`Diagnostics`]).
 struct Solved {
     status: SolveStatus,
@@ -68,13 +49,8 @@ struct Solved {
 /// MPC− or MPC+ (per [`MpcParams::injection`]) solved by Clarabel.
 pub struct Mpc {
     params: MpcParams,
-    layout: Layout,
-    p_pattern: Pattern,
-    a_pattern: Pattern,
-    data: ProblemData,
-    p_nz: Vec<f64>,
-    a_nz: Vec<f64>,
-    solver: DefaultSolver<f64>,
+    /// Clarabel on the conic statement, built once.
+    clarabel: Clarabel,
     prev: Option<StoredPlan>,
     /// The active-set path's memory (certified sets).
     sets: SetMemory,
@@ -91,70 +67,13 @@ impl std::fmt::Debug for Mpc {
     }
 }
 
-fn settings(prm: &MpcParams) -> DefaultSettings<f64> {
-    let s = &prm.solver;
-    DefaultSettings {
-        verbose: false,
-        // Presolve would drop rows and forbid the data updates.
-        presolve_enable: false,
-        input_sparse_dropzeros: false,
-        tol_gap_abs: s.tol_gap_abs,
-        tol_gap_rel: s.tol_gap_rel,
-        tol_feas: s.tol_feas,
-        max_iter: s.max_iter,
-        equilibrate_enable: s.equilibrate,
-        iterative_refinement_enable: s.iterative_refinement,
-        ..DefaultSettings::default()
-    }
-}
-
-fn map_status(s: SolverStatus) -> SolveStatus {
-    match s {
-        SolverStatus::Solved => SolveStatus::Solved,
-        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
-        SolverStatus::MaxIterations => SolveStatus::MaxIterations,
-        SolverStatus::MaxTime => SolveStatus::MaxTime,
-        SolverStatus::PrimalInfeasible
-        | SolverStatus::DualInfeasible
-        | SolverStatus::AlmostPrimalInfeasible
-        | SolverStatus::AlmostDualInfeasible => SolveStatus::Infeasible,
-        SolverStatus::NumericalError => SolveStatus::NumericalError,
-        SolverStatus::InsufficientProgress => SolveStatus::InsufficientProgress,
-        SolverStatus::Unsolved | SolverStatus::CallbackTerminated => SolveStatus::Other,
-    }
-}
-
 impl Mpc {
     /// Validate the parameters and build the solver once (with nominal data).
     pub fn new(params: MpcParams) -> Result<Self, ControlError> {
         params.validate()?;
-        let layout = Layout::new(&params);
-        let nominal = StepData {
-            t: 0.0,
-            p_demand_kw: 0.0,
-            soc_b: 0.5 * (params.limits.soc_b_min + params.limits.soc_b_max),
-            v_sc: 0.9 * params.limits.v_sc_max,
-            r_s_hat: params.limits.r_s,
-        };
-        let mut data = ProblemData::default();
-        problem::assemble(&layout, &params, &nominal, &mut data);
-        let n = layout.nvar;
-        let p_pattern = Pattern::new(n, n, &data.p.entries);
-        let a_pattern = Pattern::new(layout.rows(), n, &data.a.entries);
-        let p = p_pattern.matrix(&data.p.values);
-        let a = a_pattern.matrix(&data.a.values);
-        let solver =
-            DefaultSolver::new(&p, &data.q, &a, &data.b, &layout.cones(), settings(&params))
-                .map_err(|e| ControlError::Setup(e.to_string()))?;
         Ok(Self {
-            p_nz: p.nzval,
-            a_nz: a.nzval,
+            clarabel: Clarabel::new(&params)?,
             params,
-            layout,
-            p_pattern,
-            a_pattern,
-            data,
-            solver,
             prev: None,
             sets: SetMemory::default(),
             nlp: None,
@@ -168,9 +87,7 @@ impl Mpc {
     /// Change the iteration limit of the solver in place (tests use it to force a fallback).
     pub fn set_max_iter(&mut self, max_iter: u32) -> Result<(), ControlError> {
         self.params.solver.max_iter = max_iter;
-        self.solver
-            .update_settings(settings(&self.params))
-            .map_err(|e| ControlError::Setup(e.to_string()))
+        self.clarabel.update_settings(&self.params)
     }
 
     /// Forget the stored plan and active set (e.g. after a jump in time): the next step is a
@@ -207,16 +124,7 @@ impl Mpc {
                 p.len()
             )));
         }
-        let nominal = Nlp::new(
-            &self.params,
-            &StepData {
-                t: 0.0,
-                p_demand_kw: 0.0,
-                soc_b: 0.5 * (self.params.limits.soc_b_min + self.params.limits.soc_b_max),
-                v_sc: 0.9 * self.params.limits.v_sc_max,
-                r_s_hat: self.params.limits.r_s,
-            },
-        );
+        let nominal = Nlp::new(&self.params, &StepData::nominal(&self.params));
         let sets =
             SetMemory::from_memory(m.warm.as_ref(), &m.recent, &nominal).ok_or_else(|| {
                 ControlError::InvalidParams("stored active set does not fit the horizon".into())
@@ -234,7 +142,7 @@ impl Mpc {
     /// Solve one step and return the full plan with the decision (None plan on fallback).
     ///
     /// Order: (1) the warm path, if the previous step left a certified active set: a KKT solve
-    /// on it (and its repairs, `search.rs`), accepted only if it passes the full KKT
+    /// on it (and its repairs, `solvers/search.rs`), accepted only if it passes the full KKT
     /// check; (2) our interior point (N ≤ 100), its iterates polished; (3) Clarabel, then the
     /// polish of its solution on the active set it identifies; (4) the fallbacks.
     pub fn solve(
@@ -317,25 +225,10 @@ impl Mpc {
             }
         }
 
-        problem::assemble(&self.layout, &self.params, &d, &mut self.data);
-        self.p_pattern.scatter(&self.data.p.values, &mut self.p_nz);
-        self.a_pattern.scatter(&self.data.a.values, &mut self.a_nz);
-        let updated = self
-            .solver
-            .update_P(&self.p_nz)
-            .and_then(|()| self.solver.update_q(&self.data.q))
-            .and_then(|()| self.solver.update_A(&self.a_nz))
-            .and_then(|()| self.solver.update_b(&self.data.b));
-        let (status, iterations) = if updated.is_ok() {
-            self.solver.solve();
-            let sol = &self.solver.solution;
-            (map_status(sol.status), sol.iterations)
-        } else {
-            (SolveStatus::Other, 0)
-        };
+        let (status, iterations) = self.clarabel.solve(&self.params, &d);
         let usable = status == SolveStatus::Solved
             || (status == SolveStatus::AlmostSolved && self.params.solver.accept_almost_solved);
-        let y0 = usable.then(|| self.conic_solution(nlp)).flatten();
+        let y0 = usable.then(|| self.clarabel.solution(nlp)).flatten();
         let Some(y0) = y0 else {
             let us = start.elapsed().as_secs_f64() * 1e6;
             let mut decision = self.fallback(&d, cos0, status, iterations, us);
@@ -343,11 +236,9 @@ impl Mpc {
             return (decision, None);
         };
         let (y, set, polish) = if self.params.solver.polish {
-            // Clarabel's nonnegative block (rows in the order the polish reads).
-            let sol = &self.solver.solution;
-            let nn = self.layout.n_eq..self.layout.n_eq + self.layout.n_nonneg;
+            let (slack, dual) = self.clarabel.nonnegative_block();
             let mut polisher = Polisher::new(nlp, &mut kkt_solves);
-            match polisher.converged(&y0, &sol.s[nn.clone()], &sol.z[nn]) {
+            match polisher.converged(&y0, slack, dual) {
                 Some((cert, set)) => {
                     let polish = certified(&cert);
                     (cert.y, Some(set), polish)
@@ -370,25 +261,6 @@ impl Mpc {
         let us = start.elapsed().as_secs_f64() * 1e6;
         let (decision, plan) = self.accept(&d, nlp, cos0, y, set, solved, us);
         (decision, Some(plan))
-    }
-
-    /// Clarabel's x in the smooth problem's variables; None if not finite or outside the domain.
-    fn conic_solution(&self, nlp: &Nlp) -> Option<Vec<f64>> {
-        let x = &self.solver.solution.x;
-        if x.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
-        let lay = &self.layout;
-        let mut y = vec![0.0; nlp.dim];
-        y[0] = S_IB * x[lay.ib];
-        if let (Some(j), Some((ie, _))) = (nlp.iex, lay.iex) {
-            y[j] = S_IEX * x[ie];
-        }
-        for k in 0..lay.n {
-            y[nlp.p0 + k] = S_P * x[lay.p(k)];
-        }
-        y[nlp.s] = (S_S * x[lay.s]).max(0.0);
-        nlp.in_domain(&y).then_some(y)
     }
 
     /// Turn a solution y into a plan and a bounded command; keep it (and its certified active
@@ -424,7 +296,7 @@ impl Mpc {
             i_b_applied: i_b + i_ex * cos0,
             i_sc: plan.i_sc[0],
         };
-        let command = fallback::clamp(&self.params, d, cos0, raw);
+        let command = feasible::clamp(&self.params, d, cos0, raw);
         self.prev = Some(StoredPlan {
             t0: d.t,
             i_b,
@@ -470,8 +342,8 @@ impl Mpc {
                 // The stored plan cannot be shifted again once the rule-based split was used.
                 self.prev = None;
                 (
-                    fallback::rule_based(&self.params, d, cos0),
-                    super::Fallback::RuleBasedSplit,
+                    feasible::rule_based(&self.params, d, cos0),
+                    Fallback::RuleBasedSplit,
                 )
             }
         };
@@ -538,7 +410,7 @@ impl Controller for Mpc {
 mod tests {
     use super::*;
     use crate::control::ControllerInput;
-    use crate::control::active_set;
+    use crate::control::solvers::active_set;
 
     /// Uniform draws from the plant's seeded generator (a dev-dependency), for test cases.
     struct Rng(hess_plant::physics::NoiseRng);

@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::params::{Injection, MpcParams};
-use super::problem::{cosines, soc_b_bounds, v_ref};
+use super::{cosines, soc_b_bounds, v_ref};
+use crate::control::params::{Injection, MpcParams};
 
 /// Trajectory over the horizon implied by `(i_b, I_ex, p_0..p_{N−1})`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,7 +110,7 @@ impl Plan {
         let over = |x: f64, lo: f64, hi: f64| (lo - x).max(x - hi);
         let maxv = |it: &mut dyn Iterator<Item = f64>| it.fold(f64::MIN, f64::max);
         let v0 = self.v_sc[0];
-        let (v_lo, v_hi) = super::problem::sc_voltage_bounds(prm, v0);
+        let (v_lo, v_hi) = super::sc_voltage_bounds(prm, v0);
         let (s_lo, s_hi) = soc_b_bounds(prm, self.soc_b[0]);
         let i_ex_a = match prm.injection {
             Injection::Optimised {

@@ -1,4 +1,4 @@
-//! KKT solve of the smooth problem (`nlp.rs`) on a fixed active set, and its certificate.
+//! KKT solve of the smooth problem (`problem/smooth.rs`) on a fixed active set, and its certificate.
 //!
 //! Given a guess of which constraints hold with equality, Newton's method on the KKT system
 //! `[∇²L Jᵀ; J 0] [Δy; λ] = [−∇J; −c]` converges in a few steps; the point is then checked against
@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::dense;
-use super::nlp::{Curvature, Nlp};
+use crate::control::problem::smooth::{Curvature, Nlp};
 
 /// Which constraints hold with equality.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -69,7 +69,7 @@ pub enum Repair {
 
 impl ActiveSet {
     /// The active set of an interior-point solution of the conic program, from the
-    /// complementarity of its nonnegative block (`slack`, `dual`: rows in `problem.rs` order:
+    /// complementarity of its nonnegative block (`slack`, `dual`: rows in `problem/conic.rs` order:
     /// 2N mismatch rows, the balance row, then one row per [`Nlp::ineqs`] entry). A row is active
     /// when `slack < tau · dual`. Near the end of the interior-point path slack·dual ≈ μ for every
     /// row, so active rows have slack/dual ≈ μ/dual² and inactive ones ≈ slack²/μ; `tau` = 1 is
@@ -936,9 +936,9 @@ fn sign(x: f64) -> i8 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::params::MpcParams;
-    use super::super::problem::StepData;
     use super::*;
+    use crate::control::params::MpcParams;
+    use crate::control::problem::StepData;
 
     /// A wrong active set (every SoC row imposed) is refused, never certified.
     #[test]

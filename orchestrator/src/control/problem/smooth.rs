@@ -1,7 +1,7 @@
 //! One MPC step as a smooth problem in the paper's own variables (FORMULATION.md, "Polish and
 //! warm path"): `y = (i_b, [I_ex], p_0 … p_{N−1}, s)` with the SC energy substituted
 //! (`E_k = E_0 − T_s Σ_{j<k} p_j`, `v_k = √(2000 E_k / C)`), so the cost and every constraint are
-//! explicit functions of y with exact first and second derivatives. `active_set.rs` solves its
+//! explicit functions of y with exact first and second derivatives. `solvers/active_set.rs` solves its
 //! KKT conditions on a fixed active set.
 //!
 //! Units: i_b, I_ex in A; p_k, s, m_k in kW; E in kJ; v in V; the cost J in W-equivalent cost
@@ -9,8 +9,8 @@
 
 use nalgebra::DMatrix;
 
-use super::params::{Injection, MpcParams};
-use super::problem::{StepData, cosines_into, sc_voltage_bounds, soc_b_bounds, v_ref};
+use super::{StepData, cosines_into, sc_voltage_bounds, soc_b_bounds, v_ref};
+use crate::control::params::{Injection, MpcParams};
 
 /// An inequality `g(y) ≤ 0`.
 #[derive(Debug, Clone)]
@@ -54,7 +54,7 @@ pub struct Nlp {
     c: Vec<f64>,
     /// I_ex as data (fixed mode), else 0.
     i_fixed: f64,
-    /// Inequalities in the order of the conic rows they correspond to (`problem.rs`): s ≥ 0, the
+    /// Inequalities in the order of the conic rows they correspond to (`conic.rs`): s ≥ 0, the
     /// SC SoC band, the step-0 SC current, the SC current k ≥ 1, the battery current, the battery
     /// SoC band, the I_ex bounds.
     pub ineqs: Vec<Ineq>,
@@ -101,7 +101,7 @@ impl RowWriter<'_> {
 /// ∇²L of the smooth problem as an operator. Its p-block (N × N) is dense, but it is a sum of
 /// suffix sums (the terms in E_k = E_0 − T_s Σ_{j<k} p_j), a diagonal and rank-one couplings, so
 /// a product costs O(N) where the dense matrix has N² entries: the active-set Newton step needs
-/// H only on the d columns of its reduction (`active_set.rs`), a handful at N = 100.
+/// H only on the d columns of its reduction (`solvers/active_set.rs`), a handful at N = 100.
 #[derive(Debug, Clone, Default)]
 pub struct Curvature {
     n: usize,

@@ -1,4 +1,4 @@
-//! A primal-dual interior-point method for one step's smooth problem (`nlp.rs`), sized for it:
+//! A primal-dual interior-point method for one step's smooth problem (`problem/smooth.rs`), sized for it:
 //! dense Newton systems in y alone (`dim` unknowns, 13 at N = 10: the epigraph variables are
 //! eliminated in closed form, [`Condensed`]), one Cholesky factorisation per iteration,
 //! Mehrotra's predictor–corrector. It is the cold solver ahead of Clarabel
@@ -15,7 +15,7 @@
 //! every [`Nlp::ineqs`] row.
 
 use super::dense::{cholesky, cholesky_solve};
-use super::nlp::{Curvature, Ineq, Nlp};
+use crate::control::problem::smooth::{Curvature, Ineq, Nlp};
 
 /// Iteration limit: the polish needs a well-converged point; on the benchmark's cold instances
 /// (N = 10) it takes 12–25.
@@ -741,7 +741,7 @@ mod tests {
     use super::*;
     use crate::control::params::MpcParams;
     use crate::control::problem::StepData;
-    use crate::control::search::{Polisher, cold_start};
+    use crate::control::solvers::search::{Polisher, cold_start};
 
     /// The rows' gradients as [`Pattern`] stores them are the NLP's; the condensed Newton system
     /// solves the full one, (Δy, Δa), against a dense LU of the full matrix (order dim + N, the y

@@ -1,22 +1,12 @@
-//! Commands when Clarabel returns no usable solution: (1) the previous plan shifted, if it is still
-//! within the bounds at the measured state, else (2) a bounded rule-based split.
+//! Points of the problem found without a solver: the ranges of the one-step currents, a
+//! command clamped into them, and the rule-based split (feasible at step 0 by construction).
 
-use super::params::{Injection, MpcParams};
-use super::problem::{StepData, sc_voltage_bounds, soc_b_bounds};
-use super::{Command, Fallback};
-
-/// The last accepted plan, kept for fallback (1).
-#[derive(Debug, Clone)]
-pub struct StoredPlan {
-    /// Time of the solve (s).
-    pub t0: f64,
-    pub i_b: f64,
-    pub i_ex: f64,
-    pub p_sc_kw: Vec<f64>,
-}
+use super::{StepData, sc_voltage_bounds, soc_b_bounds};
+use crate::control::Command;
+use crate::control::params::{Injection, MpcParams};
 
 /// Range of one-step battery current (A) allowed by the current and (relaxed) SoC bounds.
-fn battery_range(prm: &MpcParams, d: &StepData) -> (f64, f64) {
+pub fn battery_range(prm: &MpcParams, d: &StepData) -> (f64, f64) {
     let l = &prm.limits;
     let (lo, hi) = soc_b_bounds(prm, d.soc_b);
     let per = 3600.0 * l.q_b_ah / prm.ts;
@@ -63,33 +53,7 @@ impl Command {
     }
 }
 
-/// Fallback (1): the stored plan shifted to time `d.t`, if `d.t = t0 + m T_s` (1 ≤ m < N) and the
-/// shifted step is within the bounds at the measured state.
-pub fn shifted(
-    prm: &MpcParams,
-    d: &StepData,
-    cos0: f64,
-    prev: &StoredPlan,
-) -> Option<(Command, Fallback)> {
-    let m_real = (d.t - prev.t0) / prm.ts;
-    let m = m_real.round();
-    if !(m >= 1.0 && (m_real - m).abs() < 1e-6 && (m as usize) < prev.p_sc_kw.len()) {
-        return None;
-    }
-    let m = m as usize;
-    let cmd = Command {
-        i_b_base: prev.i_b,
-        i_ex_amplitude: prev.i_ex,
-        i_b_applied: prev.i_b + prev.i_ex * cos0,
-        i_sc: 1000.0 * prev.p_sc_kw[m] / d.v_sc,
-    };
-    let (b_lo, b_hi) = battery_range(prm, d);
-    let (s_lo, s_hi) = sc_range(prm, d);
-    let inside = (b_lo..=b_hi).contains(&cmd.i_b_applied) && (s_lo..=s_hi).contains(&cmd.i_sc);
-    inside.then_some((cmd, Fallback::PreviousPlanShifted { steps: m }))
-}
-
-/// Fallback (2): the battery takes the demand as far as its bounds allow (keeping the injection
+/// The rule-based split (the fallback's last resort, and a start for the cold search): the battery takes the demand as far as its bounds allow (keeping the injection
 /// at its minimum, or the fixed value, when there is headroom), the SC the rest within its
 /// current and SoC limits.
 pub fn rule_based(prm: &MpcParams, d: &StepData, cos0: f64) -> Command {

@@ -6,13 +6,11 @@
 use std::cell::OnceCell;
 
 use super::active_set::{self, ActiveSet};
-use super::fallback;
 use super::ipm;
-use super::mpc::{RecentMemory, WarmMemory};
-use super::nlp::Nlp;
-use super::params::MpcParams;
-use super::problem::{self, StepData};
-use super::{Reject, SolvePath};
+use crate::control::params::MpcParams;
+use crate::control::problem::smooth::Nlp;
+use crate::control::problem::{self, StepData, feasible};
+use crate::control::{Reject, SolvePath};
 
 /// KKT solves the active-set path spends on the previous step's set with its repairs. 8, not 4:
 /// in a real closed loop (the `hess reproduce` arms' recorded inputs replayed,
@@ -78,6 +76,24 @@ const EARLY_REPAIRS: usize = 1;
 /// N = 10, Clarabel + its polish, the alternative, ≈ 5–10 M.
 const RESUMED_SOLVES: usize = 8;
 
+/// A recently certified active set and the demand it was certified at (kW).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RecentMemory {
+    pub sigma: Vec<i8>,
+    pub balance: bool,
+    pub ineqs: Vec<usize>,
+    pub p_demand_kw: f64,
+}
+
+/// A certified active set with its multipliers (see `active_set.rs`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WarmMemory {
+    pub sigma: Vec<i8>,
+    pub balance: bool,
+    pub ineqs: Vec<usize>,
+    pub y: Vec<f64>,
+}
+
 /// Where the cold guesses and the interior point start ([`cold_start`]).
 pub struct ColdStart {
     /// The Newton / interior-point start.
@@ -95,7 +111,7 @@ struct Warm {
 }
 
 /// What the active-set path keeps between steps: the last certified set (tried first) and the
-/// recently certified ones with their demands (kW). Part of [`MpcMemory`](super::MpcMemory).
+/// recently certified ones with their demands (kW). Part of [`MpcMemory`](crate::control::MpcMemory).
 #[derive(Debug, Clone, Default)]
 pub struct SetMemory {
     warm: Option<Warm>,
@@ -261,7 +277,7 @@ impl SetMemory {
 pub fn cold_start(params: &MpcParams, nlp: &Nlp, d: &StepData) -> ColdStart {
     let (l, ts) = (&params.limits, params.ts);
     let cos0 = (2.0 * std::f64::consts::PI * params.injection.f_hz() * d.t).cos();
-    let rule = fallback::rule_based(params, d, cos0);
+    let rule = feasible::rule_based(params, d, cos0);
     let mut y = vec![0.0; nlp.dim];
     y[0] = rule.i_b_base;
     if let Some(j) = nlp.iex {
