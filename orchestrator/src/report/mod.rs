@@ -5,6 +5,7 @@ pub mod identification;
 pub mod metrics;
 pub mod plot;
 pub mod reproduce;
+pub mod scores;
 pub mod seeds;
 pub mod spectrum;
 pub mod stats;

@@ -18,8 +18,9 @@ use crate::runner::preflight::Preflight;
 use crate::runner::{ArmResult, ArmSpec};
 use crate::scenario::DemandProfile;
 
+pub use super::scores::Identification;
 use super::seeds::SeedStudy;
-pub use super::summary::{ArmSummary, Drawn, Identification, PreflightVsRun, Summary, summarize};
+pub use super::summary::{ArmSummary, Drawn, PreflightVsRun, Summary, summarize};
 pub use figures::FIGURES;
 use figures::write_figures;
 use headline::headline_section;

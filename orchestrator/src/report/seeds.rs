@@ -12,7 +12,7 @@ use crate::runner::experiment::{arm_specs, run_arms};
 
 use super::identification::{SeedRecordings, recordings_of};
 use super::metrics;
-use super::summary::{IDENTIFYING_ARMS, Identification, identifications};
+use super::scores::{IDENTIFYING_ARMS, Identification, identifications};
 
 /// One arm over the seeds. Relative errors in %, SoC in % of charge.
 #[derive(Debug, Clone, Serialize)]

@@ -7,8 +7,8 @@ use crate::runner::{ArmResult, ArmSpec, Sample};
 use crate::scenario::DemandProfile;
 
 use super::super::plot::{Panel, Series, figure};
+use super::super::scores::arm;
 use super::super::spectrum::amplitude_spectrum;
-use super::super::summary::arm;
 
 pub const FIGURES: [(&str, &str); 8] = [
     (
