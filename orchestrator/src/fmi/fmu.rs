@@ -45,12 +45,12 @@ impl Fmu {
 
     /// A Co-Simulation instance named `instance_name` (fmpy uses the model identifier).
     pub fn instantiate(&self, instance_name: &str) -> Result<Instance, InstanceError> {
-        Instance::new(self, instance_name, false)
+        self.instance(instance_name, false)
     }
 
     /// As [`Fmu::instantiate`] with the FMU's debug logging switched on at instantiation.
     pub fn instantiate_with_logging(&self, instance_name: &str) -> Result<Instance, InstanceError> {
-        Instance::new(self, instance_name, true)
+        self.instance(instance_name, true)
     }
 
     pub fn model_description(&self) -> &ModelDescription {
@@ -65,16 +65,14 @@ impl Fmu {
         &self.library
     }
 
-    pub(super) fn model_description_arc(&self) -> Arc<ModelDescription> {
-        Arc::clone(&self.model)
-    }
-
-    pub(super) fn library_arc(&self) -> Arc<Library> {
-        Arc::clone(&self.library)
-    }
-
-    pub(super) fn files_arc(&self) -> Arc<ExtractedFmu> {
-        Arc::clone(&self.files)
+    fn instance(&self, instance_name: &str, logging_on: bool) -> Result<Instance, InstanceError> {
+        Instance::new(
+            Arc::clone(&self.library),
+            Arc::clone(&self.model),
+            Arc::clone(&self.files),
+            instance_name,
+            logging_on,
+        )
     }
 }
 

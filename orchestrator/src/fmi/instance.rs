@@ -13,7 +13,7 @@ use std::sync::Arc;
 use fmi2_sys::*;
 use thiserror::Error;
 
-use super::fmu::Fmu;
+use super::archive::ExtractedFmu;
 use super::library::{Functions, Library};
 use super::logger::{LogMessage, LogSink};
 use super::model_description::{ModelDescription, ScalarVariable, ValueType};
@@ -107,7 +107,7 @@ pub struct Instance {
     sink: Box<LogSink>,
     _callbacks: Box<fmi2CallbackFunctions>,
     _library: Arc<Library>,
-    _fmu_files: Arc<super::archive::ExtractedFmu>,
+    _fmu_files: Arc<ExtractedFmu>,
 }
 
 // SAFETY: FMI 2.0 allows an instance to be used from any thread as long as calls are not
@@ -163,18 +163,22 @@ fn push_encoded(uri: &mut String, bytes: &[u8]) {
 
 impl Instance {
     /// `fmi2Instantiate` as Co-Simulation slave (not visible, logging as given).
+    ///
+    /// Takes its share of the opened FMU's parts ([`super::fmu::Fmu::instantiate`]): the
+    /// library holds the code and the folder the resources for as long as the instance lives.
     pub(super) fn new(
-        fmu: &Fmu,
+        library: Arc<Library>,
+        model: Arc<ModelDescription>,
+        files: Arc<ExtractedFmu>,
         instance_name: &str,
         logging_on: bool,
     ) -> Result<Self, InstanceError> {
-        let functions = *fmu.library().functions();
-        let model = fmu.model_description_arc();
+        let functions = *library.functions();
         let sink = Box::new(LogSink::new(instance_name));
         let callbacks = Box::new(sink.callbacks());
         let name = c_string(instance_name)?;
         let guid = c_string(&model.guid)?;
-        let resources = c_string(&file_uri(&fmu.files().resources_dir()))?;
+        let resources = c_string(&file_uri(&files.resources_dir()))?;
         // SAFETY: all strings are NUL-terminated and live across the call; callbacks is boxed
         // and kept alive (with the sink it points to) until after fmi2FreeInstance.
         let component = unsafe {
@@ -203,8 +207,8 @@ impl Instance {
             model,
             sink,
             _callbacks: callbacks,
-            _library: fmu.library_arc(),
-            _fmu_files: fmu.files_arc(),
+            _library: library,
+            _fmu_files: files,
         })
     }
 

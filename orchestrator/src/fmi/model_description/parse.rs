@@ -6,7 +6,7 @@ use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::reader::Reader;
 
-use super::rules;
+use super::rules::{self, PendingValue, PendingVariable};
 use super::*;
 
 /// Parse and check `modelDescription.xml`.
@@ -195,28 +195,6 @@ impl Element {
             format!("<{}> attribute {key}=\"{value}\" is not {what}", self.name),
         )
     }
-}
-
-/// `<ScalarVariable>` attributes, completed by its type child and checked on `</ScalarVariable>`.
-pub(super) struct PendingVariable {
-    pub name: String,
-    pub value_reference: u32,
-    pub description: Option<String>,
-    pub causality: Option<String>,
-    pub variability: Option<String>,
-    pub initial: Option<String>,
-    pub line: usize,
-    pub value: Option<PendingValue>,
-}
-
-/// The type element of a variable (`<Real start=".." unit=".."/>` …).
-pub(super) struct PendingValue {
-    pub value_type: ValueType,
-    pub declared_type: Option<String>,
-    pub start: Option<String>,
-    pub unit: Option<String>,
-    pub derivative: Option<usize>,
-    pub line: usize,
 }
 
 #[derive(Default)]

@@ -3,8 +3,29 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::parse::PendingVariable;
 use super::*;
+
+/// `<ScalarVariable>` attributes, completed by its type child and checked on `</ScalarVariable>`.
+pub(super) struct PendingVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub description: Option<String>,
+    pub causality: Option<String>,
+    pub variability: Option<String>,
+    pub initial: Option<String>,
+    pub line: usize,
+    pub value: Option<PendingValue>,
+}
+
+/// The type element of a variable (`<Real start=".." unit=".."/>` …).
+pub(super) struct PendingValue {
+    pub value_type: ValueType,
+    pub declared_type: Option<String>,
+    pub start: Option<String>,
+    pub unit: Option<String>,
+    pub derivative: Option<usize>,
+    pub line: usize,
+}
 
 type Result<T> = std::result::Result<T, ModelDescriptionError>;
 
@@ -198,19 +219,21 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
 }
 
 pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
-    let n = md.variables.len();
-    let mut names: HashMap<&str, usize> = HashMap::new();
-    let mut independent = None;
-    let type_names: HashSet<&str> = md
-        .type_definitions
-        .iter()
-        .map(|t| t.name.as_str())
-        .collect();
     let units: HashSet<&str> = md
         .unit_definitions
         .iter()
         .map(|u| u.name.as_str())
         .collect();
+    check_type_units(md, &units)?;
+    check_variables(md, &units)?;
+    check_settable_aliases(md)?;
+    check_structure_indices(md)?;
+    check_outputs_listed(md)?;
+    check_derivatives_listed(md)
+}
+
+/// Every SimpleType's unit is defined.
+fn check_type_units(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
     for t in &md.type_definitions {
         if let Some(unit) = t.unit.as_deref().filter(|u| !units.contains(u)) {
             return Err(ModelDescriptionError::rule(
@@ -222,6 +245,20 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
             ));
         }
     }
+    Ok(())
+}
+
+/// Each variable on its own and against the definitions: a unique name, at most one
+/// independent variable, a defined declared type and unit, a derivative inside the list.
+fn check_variables(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
+    let n = md.variables.len();
+    let mut names: HashMap<&str, usize> = HashMap::new();
+    let mut independent = None;
+    let type_names: HashSet<&str> = md
+        .type_definitions
+        .iter()
+        .map(|t| t.name.as_str())
+        .collect();
     for v in &md.variables {
         if let Some(first) = names.insert(&v.name, v.line) {
             return Err(ModelDescriptionError::rule(
@@ -278,9 +315,13 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
         }
     }
 
-    // Variables of one base type sharing a value reference are aliases of one value; an alias
-    // set can hold at most one input or parameter (FMI 2.0 §2.2.7), or setting one would
-    // silently overwrite the other.
+    Ok(())
+}
+
+/// Variables of one base type sharing a value reference are aliases of one value; an alias
+/// set can hold at most one input or parameter (FMI 2.0 §2.2.7), or setting one would
+/// silently overwrite the other.
+fn check_settable_aliases(md: &ModelDescription) -> Result<()> {
     let mut settable: HashMap<(&str, u32), &ScalarVariable> = HashMap::new();
     for v in &md.variables {
         if !matches!(v.causality, Causality::Input | Causality::Parameter) {
@@ -308,6 +349,13 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
         }
     }
 
+    Ok(())
+}
+
+/// ModelStructure's indices and dependencies point into the variable list, with as many
+/// dependency kinds as dependencies.
+fn check_structure_indices(md: &ModelDescription) -> Result<()> {
+    let n = md.variables.len();
     let structure = &md.model_structure;
     for (list, unknowns) in [
         ("Outputs", &structure.outputs),
@@ -334,7 +382,12 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
         }
     }
 
-    // Outputs must list every output variable exactly once, and nothing else.
+    Ok(())
+}
+
+/// ModelStructure/Outputs lists every output variable exactly once, and nothing else.
+fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
+    let structure = &md.model_structure;
     let mut listed = HashSet::new();
     for u in &structure.outputs {
         let v = &md.variables[u.index - 1];
@@ -369,7 +422,12 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
             ));
         }
     }
-    for u in &structure.derivatives {
+    Ok(())
+}
+
+/// ModelStructure/Derivatives lists only variables with a derivative attribute.
+fn check_derivatives_listed(md: &ModelDescription) -> Result<()> {
+    for u in &md.model_structure.derivatives {
         let v = &md.variables[u.index - 1];
         if v.derivative.is_none() {
             return Err(ModelDescriptionError::rule(
