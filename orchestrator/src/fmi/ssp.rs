@@ -378,52 +378,9 @@ pub fn simulate_ssp(
     let ssd = String::from_utf8(ssd).map_err(|e| pkg(format!("SystemStructure.ssd: {e}")))?;
     let system = parse_ssd(&ssd)?;
     let connections = system.resolved_connections()?;
-
     let mut running = Vec::new();
     for comp in &system.components {
-        let cerr = |message: String| SspError::Component {
-            component: comp.name.clone(),
-            message,
-        };
-        let bytes = read_entry(&mut archive, &comp.source).map_err(cerr)?;
-        let mut tmp = tempfile::Builder::new()
-            .suffix(".fmu")
-            .tempfile()
-            .map_err(|e| cerr(e.to_string()))?;
-        tmp.write_all(&bytes).map_err(|e| cerr(e.to_string()))?;
-        tmp.flush().map_err(|e| cerr(e.to_string()))?;
-        let fmu = Fmu::open(tmp.path()).map_err(|e| cerr(e.to_string()))?;
-        let mut instance = fmu
-            .instantiate(&comp.name)
-            .map_err(|e| cerr(e.to_string()))?;
-        let mut connectors = Vec::new();
-        for c in &comp.connectors {
-            let v = instance
-                .variable(&c.name)
-                .map_err(|e| cerr(format!("connector {}: {e}", c.name)))?;
-            if !matches!(
-                v.value_type,
-                ValueType::Real | ValueType::Integer | ValueType::Enumeration | ValueType::Boolean
-            ) {
-                return Err(cerr(format!(
-                    "connector {}: {:?} is not supported (as in fmpy)",
-                    c.name, v.value_type
-                )));
-            }
-            connectors.push((v.value_reference, v.value_type, c.kind.clone()));
-        }
-        instance
-            .setup_experiment(None, start_time, None)
-            .and_then(|_| instance.enter_initialization_mode())
-            .and_then(|_| instance.exit_initialization_mode())
-            .map_err(|e| cerr(e.to_string()))?;
-        running.push(Running {
-            name: comp.name.clone(),
-            instance,
-            connectors,
-            _fmu: fmu,
-            _file: tmp,
-        });
+        running.push(Running::start(&mut archive, comp, start_time)?);
     }
 
     // Every connector starts at 0.0 (a Python float).
@@ -437,60 +394,8 @@ pub fn simulate_ssp(
     let mut time = start_time;
     let mut outcome = Ok(());
     'steps: while time < stop_time {
-        for (k, r) in running.iter_mut().enumerate() {
-            let step = |r: &mut Running, values: &mut Vec<Value>| -> Result<(), String> {
-                for (i, (vr, ty, kind)) in r.connectors.iter().enumerate() {
-                    if kind != "input" {
-                        continue;
-                    }
-                    let v = values[i];
-                    match ty {
-                        ValueType::Real => r.instance.set_real(&[*vr], &[v.as_f64()]),
-                        ValueType::Integer | ValueType::Enumeration => {
-                            let x = v.as_f64();
-                            if !x.is_finite() || x.trunc().abs() > i32::MAX as f64 {
-                                return Err(format!("int({x}) does not fit an Integer input"));
-                            }
-                            r.instance.set_integer(&[*vr], &[x.trunc() as i32])
-                        }
-                        _ => r.instance.set_boolean(&[*vr], &[v.as_f64() != 0.0]),
-                    }
-                    .map_err(|e| e.to_string())?;
-                }
-                r.instance
-                    .do_step(time, step_size)
-                    .map_err(|e| e.to_string())?;
-                for (i, (vr, ty, kind)) in r.connectors.iter().enumerate() {
-                    if kind != "output" {
-                        continue;
-                    }
-                    values[i] = match ty {
-                        ValueType::Real => {
-                            let mut x = [0.0];
-                            r.instance
-                                .get_real(&[*vr], &mut x)
-                                .map_err(|e| e.to_string())?;
-                            Value::Real(x[0])
-                        }
-                        ValueType::Integer | ValueType::Enumeration => {
-                            let mut x = [0];
-                            r.instance
-                                .get_integer(&[*vr], &mut x)
-                                .map_err(|e| e.to_string())?;
-                            Value::Integer(x[0])
-                        }
-                        _ => {
-                            let mut x = [false];
-                            r.instance
-                                .get_boolean(&[*vr], &mut x)
-                                .map_err(|e| e.to_string())?;
-                            Value::Boolean(x[0])
-                        }
-                    };
-                }
-                Ok(())
-            };
-            if let Err(message) = step(r, &mut values[k]) {
+        for (r, values) in running.iter_mut().zip(&mut values) {
+            if let Err(message) = r.step(values, time, step_size) {
                 outcome = Err(SspError::Component {
                     component: r.name.clone(),
                     message: format!("at t = {time}: {message}"),
@@ -525,6 +430,124 @@ pub fn simulate_ssp(
         columns: system.column_names(),
         rows,
     })
+}
+
+impl Running {
+    /// The component's FMU unpacked from the package, instantiated and initialised at
+    /// `start_time`, its connectors resolved to value references.
+    fn start(
+        archive: &mut zip::ZipArchive<std::fs::File>,
+        comp: &Component,
+        start_time: f64,
+    ) -> Result<Self, SspError> {
+        let cerr = |message: String| SspError::Component {
+            component: comp.name.clone(),
+            message,
+        };
+        let bytes = read_entry(archive, &comp.source).map_err(cerr)?;
+        let mut tmp = tempfile::Builder::new()
+            .suffix(".fmu")
+            .tempfile()
+            .map_err(|e| cerr(e.to_string()))?;
+        tmp.write_all(&bytes).map_err(|e| cerr(e.to_string()))?;
+        tmp.flush().map_err(|e| cerr(e.to_string()))?;
+        let fmu = Fmu::open(tmp.path()).map_err(|e| cerr(e.to_string()))?;
+        let mut instance = fmu
+            .instantiate(&comp.name)
+            .map_err(|e| cerr(e.to_string()))?;
+        let mut connectors = Vec::new();
+        for c in &comp.connectors {
+            let v = instance
+                .variable(&c.name)
+                .map_err(|e| cerr(format!("connector {}: {e}", c.name)))?;
+            if !matches!(
+                v.value_type,
+                ValueType::Real | ValueType::Integer | ValueType::Enumeration | ValueType::Boolean
+            ) {
+                return Err(cerr(format!(
+                    "connector {}: {:?} is not supported (as in fmpy)",
+                    c.name, v.value_type
+                )));
+            }
+            connectors.push((v.value_reference, v.value_type, c.kind.clone()));
+        }
+        instance
+            .setup_experiment(None, start_time, None)
+            .and_then(|_| instance.enter_initialization_mode())
+            .and_then(|_| instance.exit_initialization_mode())
+            .map_err(|e| cerr(e.to_string()))?;
+        Ok(Running {
+            name: comp.name.clone(),
+            instance,
+            connectors,
+            _fmu: fmu,
+            _file: tmp,
+        })
+    }
+
+    /// One step: the inputs set from `values`, `fmi2DoStep`, the outputs read into `values`
+    /// (one value per connector, in the component's order).
+    fn step(&mut self, values: &mut [Value], time: f64, step_size: f64) -> Result<(), String> {
+        self.set_inputs(values)?;
+        self.instance
+            .do_step(time, step_size)
+            .map_err(|e| e.to_string())?;
+        self.get_outputs(values)
+    }
+
+    fn set_inputs(&mut self, values: &[Value]) -> Result<(), String> {
+        for (i, (vr, ty, kind)) in self.connectors.iter().enumerate() {
+            if kind != "input" {
+                continue;
+            }
+            let v = values[i];
+            match ty {
+                ValueType::Real => self.instance.set_real(&[*vr], &[v.as_f64()]),
+                ValueType::Integer | ValueType::Enumeration => {
+                    let x = v.as_f64();
+                    if !x.is_finite() || x.trunc().abs() > i32::MAX as f64 {
+                        return Err(format!("int({x}) does not fit an Integer input"));
+                    }
+                    self.instance.set_integer(&[*vr], &[x.trunc() as i32])
+                }
+                _ => self.instance.set_boolean(&[*vr], &[v.as_f64() != 0.0]),
+            }
+            .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    fn get_outputs(&mut self, values: &mut [Value]) -> Result<(), String> {
+        for (i, (vr, ty, kind)) in self.connectors.iter().enumerate() {
+            if kind != "output" {
+                continue;
+            }
+            values[i] = match ty {
+                ValueType::Real => {
+                    let mut x = [0.0];
+                    self.instance
+                        .get_real(&[*vr], &mut x)
+                        .map_err(|e| e.to_string())?;
+                    Value::Real(x[0])
+                }
+                ValueType::Integer | ValueType::Enumeration => {
+                    let mut x = [0];
+                    self.instance
+                        .get_integer(&[*vr], &mut x)
+                        .map_err(|e| e.to_string())?;
+                    Value::Integer(x[0])
+                }
+                _ => {
+                    let mut x = [false];
+                    self.instance
+                        .get_boolean(&[*vr], &mut x)
+                        .map_err(|e| e.to_string())?;
+                    Value::Boolean(x[0])
+                }
+            };
+        }
+        Ok(())
+    }
 }
 
 /// Default arguments as fmpy's `simulate_ssp`: stop time 1, step size stop time / 100.

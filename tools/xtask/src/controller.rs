@@ -115,20 +115,10 @@ pub fn package_controller_fmu(out: &Path, platforms: &[Platform]) -> Result<(), 
     Ok(())
 }
 
-/// `package-controller-fmu [--out PATH]` | `package-ssp [--out PATH]`.
-pub fn run(task: &str, args: &[String]) -> Result<(), String> {
-    let out = |default: &str| {
-        args.iter()
-            .position(|a| a == "--out")
-            .and_then(|i| args.get(i + 1))
-            .map(PathBuf::from)
-            .unwrap_or_else(|| root().join(default))
-    };
-    match task {
-        "package-controller-fmu" => package_controller_fmu(
-            &out("target/fmu/HessController.fmu"),
-            &crate::platforms_arg(args, platforms::ALL)?,
-        ),
-        _ => crate::ssp::package_ssp(&out("target/fmu/HessSystem.ssp")),
-    }
+/// `package-controller-fmu [--platforms LIST] [--out PATH]`.
+pub fn run(args: &[String]) -> Result<(), String> {
+    package_controller_fmu(
+        &crate::out_arg(args, "target/fmu/HessController.fmu"),
+        &crate::platforms_arg(args, platforms::ALL)?,
+    )
 }

@@ -10,8 +10,8 @@
 //!   beside the FMU. `--native` packages the host-glibc build as linux64 instead, and only
 //!   linux64 unless `--platforms` says more (for developers; such an FMU may not load on older
 //!   distributions).
-//! - the controller FMU and the system: see `controller.rs` (`package-controller-fmu`,
-//!   `package-ssp`; `model-description` covers both FMUs).
+//! - the controller FMU: see `controller.rs` (`package-controller-fmu`; `model-description`
+//!   covers both FMUs); the system of both: `ssp.rs` (`package-ssp`).
 //! - `windows-importer`: a Windows build of `hess` (`hess.exe`, see `platforms.rs`), which the
 //!   tests run under Wine against the win64 binaries.
 
@@ -486,6 +486,15 @@ fn package_fmus(
     Ok(())
 }
 
+/// The path of `--out PATH`, else `default` under the workspace root.
+pub(crate) fn out_arg(args: &[String], default: &str) -> PathBuf {
+    args.iter()
+        .position(|a| a == "--out")
+        .and_then(|i| args.get(i + 1))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join(default))
+}
+
 /// The platforms of `--platforms LIST`, else `default`.
 pub(crate) fn platforms_arg(
     args: &[String],
@@ -518,7 +527,8 @@ fn main() -> ExitCode {
             let check = args.iter().any(|a| a == "--check");
             model_description(check).and_then(|()| controller::model_description(check))
         }
-        Some(task @ ("package-controller-fmu" | "package-ssp")) => controller::run(task, &args),
+        Some("package-controller-fmu") => controller::run(&args),
+        Some("package-ssp") => ssp::package_ssp(&out_arg(&args, "target/fmu/HessSystem.ssp")),
         Some("windows-importer") => platforms::windows_importer().map(|exe| {
             println!("built {}", exe.display());
         }),
