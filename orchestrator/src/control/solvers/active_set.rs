@@ -704,12 +704,31 @@ fn solve_on_rows(
     if !converged {
         return Err(Failure::plain(Reject::NoConvergence));
     }
+    let y = certify_solution(nlp, set, &rows, &lambda, &t.pinned, y, ws)?;
+    Ok(Certified {
+        y,
+        newton_iterations: iterations,
+        dependent_rows: (all_rows - m) as u32,
+    })
+}
+
+/// The KKT certificate of the converged point `y` with multipliers `lambda` on `rows`: `y` back
+/// if it is the optimum of the full problem, else why not with the repairs to try.
+fn certify_solution(
+    nlp: &Nlp,
+    set: &ActiveSet,
+    rows: &[Row],
+    lambda: &[f64],
+    pinned: &[usize],
+    y: Vec<f64>,
+    ws: &mut Workspace,
+) -> Result<Vec<f64>, Failure> {
+    let zeros = vec![0.0; rows.len()];
     // The certificate needs gradients only (λ = 0 adds no curvature).
     nlp.cost_gradient(&y, &mut ws.newton.grad);
-    ws.newton.fill_rows(nlp, (set, &rows, &zeros), &y);
+    ws.newton.fill_rows(nlp, (set, rows, &zeros), &y);
     let residual = DVector::from_column_slice(&ws.newton.grad)
-        + ws.newton.jac.transpose() * DVector::from_column_slice(&lambda);
-    let pinned = &t.pinned;
+        + ws.newton.jac.transpose() * DVector::from_column_slice(lambda);
     let etas: Vec<f64> = pinned.iter().map(|&k| residual[nlp.p0 + k]).collect();
     let grad_scale = nlp.gradient_scale(&ws.newton.grad);
     // g_i(y) of every inequality, once (the SC band rows are O(N) each).
@@ -718,15 +737,15 @@ fn solve_on_rows(
     if let Err((reason, repair)) = certify(
         nlp,
         set,
-        &rows,
-        &lambda,
+        rows,
+        lambda,
         (pinned, &etas),
         (&y, &ws.values),
         grad_scale,
     ) {
         // the dual-side update needs a primal feasible point: certify checks primal first
         let next = (reason == Reject::DualInfeasible)
-            .then(|| next_set(set, &rows, &lambda, (pinned, &etas), grad_scale));
+            .then(|| next_set(set, rows, lambda, (pinned, &etas), grad_scale));
         let mut all = set.clone();
         for (i, _) in ws
             .values
@@ -744,11 +763,7 @@ fn solve_on_rows(
             y: Some(y),
         });
     }
-    Ok(Certified {
-        y,
-        newton_iterations: iterations,
-        dependent_rows: (all_rows - m) as u32,
-    })
+    Ok(y)
 }
 
 /// The rows whose gradients in the free variables u (`y = T u`, at y) are independent of the

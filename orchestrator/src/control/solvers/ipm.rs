@@ -556,6 +556,126 @@ fn assemble_newton(
     pat.add_prefix_weighted(&ev.jac, w, dim, &mut cond.sums, kkt);
 }
 
+/// The start: y as given; a_k just above |m_k|; slacks at least 1, duals 1. Returns x, its
+/// evaluation (and the row buffer), s and z.
+///
+/// I_ex starts at the middle of its box and its two rows' slacks (`exact`) are their exact
+/// distances to the bounds (linear rows, so they stay exact), so the steps keep I_ex strictly
+/// inside: below I_ex,min the cost λ2 N / I_ex² steepens without bound (its gradient ≈ 10⁸ at
+/// 0.1 A) and iterates that went there stalled with exploding duals (35–50 iterations; one
+/// instance of the bench's 400 per preset went on to Clarabel). The rule-based amplitude clamped
+/// 5 % inside the box instead of the middle: 10 % more iterations on the MPC+ cold instances.
+#[allow(clippy::type_complexity)]
+fn start(
+    nlp: &Nlp,
+    pat: &Pattern,
+    y_start: &[f64],
+    exact: std::ops::Range<usize>,
+) -> (Vec<f64>, Eval, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (n, dim) = (nlp.n, nlp.dim);
+    let mut x = vec![0.0; dim + n];
+    x[..dim].copy_from_slice(y_start);
+    if let Some((j, lo, hi)) = nlp.i_ex_box() {
+        x[j] = 0.5 * (lo + hi);
+    }
+    for k in 0..n {
+        x[dim + k] = nlp.mismatch(&x[..dim], k).abs() + 1.0;
+    }
+    let mut ev = Eval::new(nlp, pat);
+    let mut row = vec![0.0; dim];
+    let z = vec![1.0; pat.rows()];
+    evaluate(nlp, pat, &x, &z, &mut ev, &mut row, true);
+    let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
+    keep_exact(&mut s, &ev.g, exact);
+    (x, ev, row, s, z)
+}
+
+/// The I_ex rows' slacks set to their exact distances to the bounds.
+fn keep_exact(s: &mut [f64], g: &[f64], exact: std::ops::Range<usize>) {
+    s[exact.clone()]
+        .iter_mut()
+        .zip(&g[exact])
+        .for_each(|(s, g)| *s = -g)
+}
+
+/// Where an iteration stands: μ = sᵀz / m and the convergence tests.
+struct Progress {
+    mu: f64,
+    /// Rows and complementarity converged (the dual residual perhaps not).
+    settled: bool,
+    converged: bool,
+    /// Close enough to offer the iterate to the polish (from the second iteration on).
+    near: bool,
+}
+
+fn progress(
+    nlp: &Nlp,
+    ev: &Eval,
+    r_d: &[f64],
+    r_p: &[f64],
+    s: &[f64],
+    z: &[f64],
+    iteration: u32,
+) -> Progress {
+    let m = s.len();
+    let mu = s.iter().zip(z).map(|(s, z)| s * z).sum::<f64>() / m as f64;
+    let scale = nlp.gradient_scale(&ev.grad[..nlp.dim]);
+    let primal_ok = r_p
+        .iter()
+        .zip(s)
+        .all(|(r, s)| r.abs() <= TOL_PRIMAL * (1.0 + s));
+    let dual_ok = r_d.iter().all(|r| r.abs() <= TOL_DUAL_REL * scale);
+    // Complementarity and rows converged: the active set reads plainly even where the dual
+    // residual has stalled above its tolerance (rounding in the ill-conditioned Newton
+    // matrix: at N = 100 it stayed at 10⁻⁵…10⁻² relative for 30 iterations while μ fell to
+    // 10⁻²¹, and 2 % of the bench's cold instances ran out of iterations), so it is offered
+    // as converged once; refused, the iterations go on.
+    let settled = primal_ok && mu <= TOL_GAP_REL * scale;
+    let near = iteration > 0
+        && mu <= PROBE_GAP_REL * scale
+        && r_p
+            .iter()
+            .zip(s)
+            .all(|(r, s)| r.abs() <= PROBE_PRIMAL * (1.0 + s));
+    Progress {
+        mu,
+        settled,
+        converged: settled && dual_ok,
+        near,
+    }
+}
+
+/// One step length for all (the nonlinear rows couple primal and dual), inside the cost's
+/// domain; halved while the point leaves it (rounding at the boundary). `trial`: the new x.
+#[allow(clippy::too_many_arguments)]
+fn step_length(
+    nlp: &Nlp,
+    x: &[f64],
+    dx: &[f64],
+    s: &[f64],
+    ds: &[f64],
+    z: &[f64],
+    dz: &[f64],
+    trial: &mut [f64],
+) -> Result<f64, Failure> {
+    let dim = nlp.dim;
+    let mut alpha = step_to_zero(s, ds)
+        .min(step_to_zero(z, dz))
+        .min(nlp.step_to_boundary(&x[..dim], &dx[..dim], STEP_FRACTION));
+    loop {
+        for j in 0..x.len() {
+            trial[j] = x[j] + alpha * dx[j];
+        }
+        if nlp.in_domain(&trial[..dim]) {
+            return Ok(alpha);
+        }
+        alpha *= 0.5;
+        if alpha < 1e-12 {
+            return Err(Failure::Numerical);
+        }
+    }
+}
+
 /// Solve the step's problem from `y_start` (in the domain: every E_k > 0, I_ex > 0). `accept` is
 /// offered the converged point and, before it, every iterate near enough to be worth a look
 /// (mean complementarity within `PROBE_GAP_REL`, rows within `PROBE_PRIMAL`): the first value
@@ -570,36 +690,10 @@ pub fn solve<T>(
     let pat = Pattern::new(nlp);
     let m = pat.rows();
 
-    // Start: y as given; a_k just above |m_k|; slacks at least 1, duals 1.
-    let mut x = vec![0.0; nx];
-    x[..dim].copy_from_slice(y_start);
-    // I_ex starts at the middle of its box and its two rows' slacks are their exact distances to
-    // the bounds (linear rows, so they stay exact), so the steps keep I_ex strictly inside: below
-    // I_ex,min the cost λ2 N / I_ex² steepens without bound (its gradient ≈ 10⁸ at 0.1 A) and
-    // iterates that went there stalled with exploding duals (35–50 iterations; one instance of the
-    // bench's 400 per preset went on to Clarabel). The rule-based amplitude clamped 5 % inside the
-    // box instead of the middle: 10 % more iterations on the MPC+ cold instances.
-    let iex_box = nlp.i_ex_box();
-    if let Some((j, lo, hi)) = iex_box {
-        x[j] = 0.5 * (lo + hi);
-    }
-    for k in 0..n {
-        x[dim + k] = nlp.mismatch(&x[..dim], k).abs() + 1.0;
-    }
-    let mut ev = Eval::new(nlp, &pat);
-    let mut row = vec![0.0; dim];
-    let mut z = vec![1.0; m];
-    evaluate(nlp, &pat, &x, &z, &mut ev, &mut row, true);
-    let mut s: Vec<f64> = ev.g.iter().map(|g| (-g).max(1.0)).collect();
-    // The I_ex rows' slacks: their distances to the bounds (above).
-    let exact = iex_box.map_or(0..0, |_| m - 2..m);
-    let keep_exact = |s: &mut [f64], g: &[f64]| {
-        s[exact.clone()]
-            .iter_mut()
-            .zip(&g[exact.clone()])
-            .for_each(|(s, g)| *s = -g)
-    };
-    keep_exact(&mut s, &ev.g);
+    let exact = nlp.i_ex_box().map_or(0..0, |_| m - 2..m);
+    let (mut x, mut ev, mut row, mut s, mut z) = start(nlp, &pat, y_start, exact.clone());
+    // The I_ex rows' slacks: their distances to the bounds (`start`).
+    let keep_exact = |s: &mut [f64], g: &[f64]| keep_exact(s, g, exact.clone());
 
     // The Newton matrix in y alone (the epigraph variables a eliminated: `Condensed`).
     let mut kkt = vec![0.0; dim * dim];
@@ -619,26 +713,12 @@ pub fn solve<T>(
         for r in 0..m {
             r_p[r] = ev.g[r] + s[r];
         }
-        let mu = s.iter().zip(&z).map(|(s, z)| s * z).sum::<f64>() / m as f64;
-        let scale = nlp.gradient_scale(&ev.grad[..dim]);
-        let primal_ok = r_p
-            .iter()
-            .zip(&s)
-            .all(|(r, s)| r.abs() <= TOL_PRIMAL * (1.0 + s));
-        let dual_ok = r_d.iter().all(|r| r.abs() <= TOL_DUAL_REL * scale);
-        // Complementarity and rows converged: the active set reads plainly even where the dual
-        // residual has stalled above its tolerance (rounding in the ill-conditioned Newton
-        // matrix: at N = 100 it stayed at 10⁻⁵…10⁻² relative for 30 iterations while μ fell to
-        // 10⁻²¹, and 2 % of the bench's cold instances ran out of iterations), so it is offered
-        // as converged once; refused, the iterations go on.
-        let settled = primal_ok && mu <= TOL_GAP_REL * scale;
-        let converged = settled && dual_ok;
-        let near = iteration > 0
-            && mu <= PROBE_GAP_REL * scale
-            && r_p
-                .iter()
-                .zip(&s)
-                .all(|(r, s)| r.abs() <= PROBE_PRIMAL * (1.0 + s));
+        let Progress {
+            mu,
+            settled,
+            converged,
+            near,
+        } = progress(nlp, &ev, &r_d, &r_p, &s, &z, iteration);
         if converged || near {
             let first_settled = settled && !offered_settled;
             offered_settled |= settled;
@@ -709,23 +789,7 @@ pub fn solve<T>(
         }
         direction(&r_c, &mut dx, &mut ds, &mut dz);
 
-        // One step length for all (the nonlinear rows couple primal and dual), inside the
-        // cost's domain; halved while the point leaves it (rounding at the boundary).
-        let mut alpha = step_to_zero(&s, &ds)
-            .min(step_to_zero(&z, &dz))
-            .min(nlp.step_to_boundary(&x[..dim], &dx[..dim], STEP_FRACTION));
-        loop {
-            for j in 0..nx {
-                trial[j] = x[j] + alpha * dx[j];
-            }
-            if nlp.in_domain(&trial[..dim]) {
-                break;
-            }
-            alpha *= 0.5;
-            if alpha < 1e-12 {
-                return Err(Failure::Numerical);
-            }
-        }
+        let alpha = step_length(nlp, &x, &dx, &s, &ds, &z, &dz, &mut trial)?;
         x.copy_from_slice(&trial);
         for r in 0..m {
             s[r] += alpha * ds[r];
