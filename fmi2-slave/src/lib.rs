@@ -7,7 +7,9 @@
 //! | [`protocol`] | `Status`, the states of the CS state machine, which calls each state allows |
 //! | [`logger`] | the importer's logger callback, the log categories of `fmi2SetDebugLogging` |
 //! | [`ffi`] | the registry of live instances, array/string arguments, `fmi2Status` |
+//! | [`model_description`] | `modelDescription.xml` written from what an FMU declares |
 
 pub mod ffi;
 pub mod logger;
+pub mod model_description;
 pub mod protocol;
