@@ -1,5 +1,6 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`DigitalController`], in
-//! plain Rust types. `exports.rs` converts pointers and calls these methods.
+//! plain Rust types, as a [`Slave`]: the C ABI of `fmi2-slave` converts pointers and calls
+//! these methods.
 //!
 //! **Timing** (the controller's, not the master's): samples at `t_0 + n T_s` (`T_s` = 0.2 s for
 //! MPC+ 0.5 Hz, 1 s otherwise; the grid restarts where `T_s` changes). A `fmi2DoStep` that starts
@@ -14,10 +15,11 @@ use orchestrator::runner::digital::{
 };
 
 use super::variables::{self, Access, BoolParameter, EnumParameter, N_INPUTS, ValueReference};
-use fmi2_slave::logger::{Category, Logger};
+use fmi2_slave::logger::Category;
+use fmi2_slave::slave::{Protocol, Slave};
 
 use State::*;
-pub use fmi2_slave::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
+pub use fmi2_slave::protocol::{GETTERS, SETTERS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -47,161 +49,80 @@ impl Core {
 }
 
 pub struct Instance {
-    pub logger: Logger,
+    pub protocol: Protocol<Core>,
     pub core: Core,
     /// The controller built from `core.config` (MPC solvers are not part of `Core`: they are
     /// rebuilt from the configuration, and their memory lives in `core.unit`).
     pub unit: Option<DigitalController>,
-    /// FMU states handed out and not yet freed (addresses of `Box<Core>`).
-    pub states: std::collections::HashSet<usize>,
     /// Whether the "inputs not valid" message was logged since the inputs were last valid.
     warned_invalid: bool,
-}
-
-impl Drop for Instance {
-    fn drop(&mut self) {
-        for &ptr in &self.states {
-            // SAFETY: every address in `states` is a live Box<Core> made by this instance.
-            drop(unsafe { Box::from_raw(ptr as *mut Core) });
-        }
-    }
 }
 
 /// Tolerance on sample instants (s): a master that accumulates `t += h` drifts from the grid by
 /// rounding (about 1e-12 s after 10^4 steps); sample times are at least 1 ms.
 const TOLERANCE: f64 = 1e-7;
 
-impl Instance {
-    pub fn new(logger: Logger) -> Self {
+impl Slave for Instance {
+    type Snapshot = Core;
+
+    fn guid() -> &'static str {
+        variables::guid()
+    }
+    fn new(protocol: Protocol<Core>) -> Self {
         Self {
-            logger,
+            protocol,
             core: Core::new(),
             unit: None,
-            states: Default::default(),
             warned_invalid: false,
         }
     }
-
-    pub fn error(&mut self, function: &str, message: impl std::fmt::Display) -> Status {
-        self.logger
-            .log(Category::Error, &format!("{function}: {message}"));
-        if self.core.mode != Fatal {
-            self.core.mode = Error;
-        }
-        Status::Error
+    fn protocol(&self) -> &Protocol<Core> {
+        &self.protocol
     }
-
-    pub fn event(&self, message: impl std::fmt::Display) {
-        self.logger.log(Category::Events, &message.to_string());
+    fn protocol_mut(&mut self) -> &mut Protocol<Core> {
+        &mut self.protocol
     }
-
-    pub fn check_mode(&mut self, function: &str, allowed: &[State]) -> Option<Status> {
-        if allowed.contains(&self.core.mode) {
-            None
-        } else {
-            let mode = self.core.mode;
-            Some(self.error(function, format!("illegal call in state {mode:?}")))
-        }
+    fn mode(&self) -> State {
+        self.core.mode
     }
-
-    pub fn setup_experiment(&mut self, start_time: f64) -> Status {
-        const F: &str = "fmi2SetupExperiment";
-        if let Some(s) = self.check_mode(F, &[Instantiated]) {
-            return s;
-        }
-        if !start_time.is_finite() {
-            return self.error(F, format!("startTime {start_time} is not finite"));
-        }
+    fn set_mode(&mut self, mode: State) {
+        self.core.mode = mode;
+    }
+    fn last_successful_time(&self) -> f64 {
+        self.core.last_successful_time
+    }
+    /// The controller never asks to terminate (it commands zero current instead).
+    fn wants_to_terminate(&self) -> bool {
+        false
+    }
+    fn start_at(&mut self, start_time: f64) -> Result<(), String> {
         self.core.start_time = start_time;
         self.core.time = start_time;
         self.core.last_successful_time = start_time;
-        self.event(format!("{F}: startTime = {start_time}"));
-        Status::Ok
-    }
-
-    pub fn enter_initialization_mode(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2EnterInitializationMode", &[Instantiated]) {
-            return s;
-        }
-        self.core.mode = InitializationMode;
-        self.event("fmi2EnterInitializationMode");
-        Status::Ok
+        Ok(())
     }
 
     /// Build the controller from the parameters (every key checked, the message names it).
-    pub fn exit_initialization_mode(&mut self) -> Status {
-        const F: &str = "fmi2ExitInitializationMode";
-        if let Some(s) = self.check_mode(F, &[InitializationMode]) {
-            return s;
-        }
-        match DigitalController::new(self.core.config.clone(), self.core.start_time) {
-            Ok(unit) => {
-                self.core.unit = Some(unit.state());
-                self.unit = Some(unit);
-            }
-            Err(e) => return self.error(F, e),
-        }
-        self.core.mode = StepComplete;
-        self.event(format!(
-            "{F}: arm {}, demand from {}, power tracking {}",
-            self.core.config.arm.name(),
-            self.core.config.demand_source.name(),
-            if self.core.config.power_tracking {
-                "on"
-            } else {
-                "off"
-            }
-        ));
-        Status::Ok
+    fn initialize(&mut self) -> Result<String, String> {
+        let unit = DigitalController::new(self.core.config.clone(), self.core.start_time)?;
+        self.core.unit = Some(unit.state());
+        self.unit = Some(unit);
+        let c = &self.core.config;
+        Ok(format!(
+            "arm {}, demand from {}, power tracking {}",
+            c.arm.name(),
+            c.demand_source.name(),
+            if c.power_tracking { "on" } else { "off" }
+        ))
     }
 
-    pub fn terminate(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2Terminate", &[StepComplete, StepFailed]) {
-            return s;
-        }
-        self.core.mode = Terminated;
-        self.event("fmi2Terminate");
-        Status::Ok
-    }
-
-    pub fn reset(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2Reset", RESET_OR_FREE) {
-            return s;
-        }
+    fn reset_to_defaults(&mut self) {
         self.core = Core::new();
         self.unit = None;
         self.warned_invalid = false;
-        self.event("fmi2Reset: back to Instantiated with default parameters");
-        Status::Ok
     }
 
-    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
-    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
-        (self.core.mode == StepComplete).then(|| {
-            self.error(
-                function,
-                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
-            )
-        })
-    }
-
-    /// Apply `edit` to the JSON form of the configuration and read it back; a value the
-    /// configuration refuses leaves everything unchanged.
-    fn edit_config(
-        config: &DigitalConfig,
-        path: &[String],
-        value: serde_json::Value,
-    ) -> Result<DigitalConfig, String> {
-        let mut json = variables::config_json(config);
-        let mut slot = &mut json;
-        for k in path {
-            slot = &mut slot[k.as_str()];
-        }
-        *slot = value;
-        serde_json::from_value(json).map_err(|e| e.to_string())
-    }
-
-    pub fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
+    fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
         const F: &str = "fmi2SetReal";
         if let Some(s) = self.check_mode(F, SETTERS) {
             return s;
@@ -243,7 +164,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
+    fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
         const F: &str = "fmi2SetInteger";
         if let Some(s) = self.check_mode(F, SETTERS) {
             return s;
@@ -303,7 +224,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn set_boolean(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
+    fn set_boolean(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
         const F: &str = "fmi2SetBoolean";
         if let Some(s) = self.check_mode(F, SETTERS) {
             return s;
@@ -333,7 +254,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
+    fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
         const F: &str = "fmi2GetReal";
         if let Some(s) = self.check_mode(F, GETTERS) {
             return s;
@@ -358,7 +279,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
+    fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
         const F: &str = "fmi2GetInteger";
         if let Some(s) = self.check_mode(F, GETTERS) {
             return s;
@@ -386,7 +307,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn get_boolean(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
+    fn get_boolean(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
         const F: &str = "fmi2GetBoolean";
         if let Some(s) = self.check_mode(F, GETTERS) {
             return s;
@@ -409,38 +330,7 @@ impl Instance {
         Status::Ok
     }
 
-    /// String variables: the controller has none.
-    pub fn no_string_variables(
-        &mut self,
-        function: &str,
-        allowed: &[State],
-        vrs: &[ValueReference],
-    ) -> Status {
-        if let Some(s) = self.check_mode(function, allowed) {
-            return s;
-        }
-        match vrs.first() {
-            None => Status::Ok,
-            Some(vr) => self.error(
-                function,
-                format!("unknown value reference {vr} (this FMU has no String variables)"),
-            ),
-        }
-    }
-
-    fn measurements(&self) -> DigitalInputs {
-        let u = &self.core.inputs;
-        DigitalInputs {
-            p_demand_kw: u[variables::P_DEMAND],
-            soc_b: u[variables::SOC_B],
-            v_sc: u[variables::V_SC],
-            i_cell: u[variables::I_CELL],
-            v_cell: u[variables::V_CELL],
-            v_b: u[variables::V_B],
-        }
-    }
-
-    pub fn do_step(&mut self, current: f64, h: f64) -> Status {
+    fn do_step(&mut self, current: f64, h: f64) -> Status {
         const F: &str = "fmi2DoStep";
         if let Some(s) = self.check_mode(F, &[StepComplete]) {
             return s;
@@ -501,7 +391,9 @@ impl Instance {
         match message {
             Some(m) => {
                 if !self.warned_invalid {
-                    self.logger.log(Category::Warning, &format!("{F}: {m}"));
+                    self.protocol
+                        .logger
+                        .log(Category::Warning, &format!("{F}: {m}"));
                     self.warned_invalid = true;
                 } else {
                     self.event(format!("{F}: {m}"));
@@ -520,7 +412,7 @@ impl Instance {
     }
 
     /// A copy of everything for `fmi2GetFMUstate`.
-    pub fn snapshot(&self) -> Core {
+    fn snapshot(&self) -> Core {
         let mut core = self.core.clone();
         core.unit = self.unit.as_ref().map(|u| u.state());
         core
@@ -528,7 +420,7 @@ impl Instance {
 
     /// `fmi2SetFMUstate` / deserialization: rebuild the controller if the configuration differs,
     /// then restore its state. Refused (nothing changes) when the state does not fit.
-    pub fn restore(&mut self, core: &Core) -> Result<(), String> {
+    fn restore(&mut self, core: &Core) -> Result<(), String> {
         let unit = match &core.unit {
             None => None,
             Some(state) => {
@@ -553,5 +445,45 @@ impl Instance {
         self.unit = unit;
         self.core = core.clone();
         Ok(())
+    }
+}
+
+impl Instance {
+    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
+    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+        (self.core.mode == StepComplete).then(|| {
+            self.error(
+                function,
+                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
+            )
+        })
+    }
+
+    /// Apply `edit` to the JSON form of the configuration and read it back; a value the
+    /// configuration refuses leaves everything unchanged.
+    fn edit_config(
+        config: &DigitalConfig,
+        path: &[String],
+        value: serde_json::Value,
+    ) -> Result<DigitalConfig, String> {
+        let mut json = variables::config_json(config);
+        let mut slot = &mut json;
+        for k in path {
+            slot = &mut slot[k.as_str()];
+        }
+        *slot = value;
+        serde_json::from_value(json).map_err(|e| e.to_string())
+    }
+
+    fn measurements(&self) -> DigitalInputs {
+        let u = &self.core.inputs;
+        DigitalInputs {
+            p_demand_kw: u[variables::P_DEMAND],
+            soc_b: u[variables::SOC_B],
+            v_sc: u[variables::V_SC],
+            i_cell: u[variables::I_CELL],
+            v_cell: u[variables::V_CELL],
+            v_b: u[variables::V_B],
+        }
     }
 }

@@ -15,6 +15,16 @@ const HEADER: usize = 8 + 4 + 38 + 8;
 /// by their windows).
 const MAX_PAYLOAD: usize = 16 << 20;
 
+impl fmi2_slave::slave::Serialized for Core {
+    fn encode(&self) -> Vec<u8> {
+        encode(self)
+    }
+
+    fn decode(bytes: &[u8]) -> Result<Self, String> {
+        decode(bytes)
+    }
+}
+
 pub fn encode(core: &Core) -> Vec<u8> {
     let mut payload = Vec::with_capacity(4096);
     ciborium::into_writer(core, &mut payload).expect("writing to a Vec cannot fail");

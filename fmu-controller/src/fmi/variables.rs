@@ -383,23 +383,7 @@ pub fn guid() -> &'static str {
             };
             text.push_str(&format!("{}|{}|{}|{}\n", v.name, v.vr, v.unit, kind));
         }
-        let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
-        for b in text.bytes() {
-            h ^= b as u128;
-            h = h.wrapping_mul(0x0000000001000000000000000000013B);
-        }
-        let x = format!("{h:032x}");
-        let g = format!(
-            "{{{}-{}-{}-{}-{}}}",
-            &x[0..8],
-            &x[8..12],
-            &x[12..16],
-            &x[16..20],
-            &x[20..32]
-        );
-        let mut out = [0u8; 38];
-        out.copy_from_slice(g.as_bytes());
-        out
+        fmi2_slave::guid::of_interface(&text)
     });
     std::str::from_utf8(bytes).expect("ASCII")
 }

@@ -1,14 +1,15 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Plant`], in plain Rust
-//! types. The C ABI in `exports.rs` converts pointers and calls these methods; nothing here
-//! touches a raw pointer except the `Drop` that frees the FMU states this instance handed out.
+//! types, as a [`Slave`]: the C ABI of `fmi2-slave` converts pointers and calls these methods;
+//! nothing here touches a raw pointer.
 
 use crate::physics::{Plant, PlantParams};
 
 use super::variables::{self, Access, N_INPUTS, ValueReference};
-use fmi2_slave::logger::{Category, Logger};
+use fmi2_slave::logger::Category;
+use fmi2_slave::slave::{Protocol, Slave};
 
 use State::*;
-pub use fmi2_slave::protocol::{GETTERS, RESET_OR_FREE, SETTERS, STATE_FUNCTIONS, State, Status};
+pub use fmi2_slave::protocol::{GETTERS, SETTERS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,114 +39,62 @@ impl Core {
 }
 
 pub struct Instance {
-    pub logger: Logger,
+    pub protocol: Protocol<Core>,
     pub core: Core,
-    /// Addresses of the `Box<Core>` FMU states handed out and not yet freed (owned here and
-    /// dropped with the instance, so nothing leaks if the importer forgets fmi2FreeFMUstate).
-    pub states: std::collections::HashSet<usize>,
 }
 
-impl Drop for Instance {
-    fn drop(&mut self) {
-        for &ptr in &self.states {
-            // SAFETY: every address in `states` is a live Box<Core> made by this instance.
-            drop(unsafe { Box::from_raw(ptr as *mut Core) });
-        }
+impl Slave for Instance {
+    type Snapshot = Core;
+
+    fn guid() -> &'static str {
+        variables::guid()
     }
-}
-
-impl Instance {
-    pub fn new(logger: Logger) -> Self {
+    fn new(protocol: Protocol<Core>) -> Self {
         Self {
-            logger,
+            protocol,
             core: Core::new(),
-            states: Default::default(),
         }
     }
-
-    /// Fail (and enter `Error`, as an `fmi2Error` return means) with a log line.
-    pub fn error(&mut self, function: &str, message: impl std::fmt::Display) -> Status {
-        self.logger
-            .log(Category::Error, &format!("{function}: {message}"));
-        if self.core.mode != Fatal {
-            self.core.mode = Error;
-        }
-        Status::Error
+    fn protocol(&self) -> &Protocol<Core> {
+        &self.protocol
+    }
+    fn protocol_mut(&mut self) -> &mut Protocol<Core> {
+        &mut self.protocol
+    }
+    fn mode(&self) -> State {
+        self.core.mode
+    }
+    fn set_mode(&mut self, mode: State) {
+        self.core.mode = mode;
+    }
+    fn last_successful_time(&self) -> f64 {
+        self.core.last_successful_time
+    }
+    fn wants_to_terminate(&self) -> bool {
+        self.core.wants_to_terminate
+    }
+    fn snapshot(&self) -> Core {
+        self.core.clone()
+    }
+    fn restore(&mut self, snapshot: &Core) -> Result<(), String> {
+        self.core = snapshot.clone();
+        Ok(())
+    }
+    fn start_at(&mut self, start_time: f64) -> Result<(), String> {
+        self.core.plant =
+            Plant::new(*self.core.plant.params(), start_time).map_err(|e| e.to_string())?;
+        self.core.start_time = start_time;
+        self.core.last_successful_time = start_time;
+        Ok(())
     }
 
-    pub fn event(&self, message: impl std::fmt::Display) {
-        self.logger.log(Category::Events, &message.to_string());
-    }
-
-    /// Check the call sequence; an illegal call logs and returns `Some(Error)`.
-    pub fn check_mode(&mut self, function: &str, allowed: &[State]) -> Option<Status> {
-        if allowed.contains(&self.core.mode) {
-            None
-        } else {
-            let mode = self.core.mode;
-            Some(self.error(function, format!("illegal call in state {mode:?}")))
-        }
-    }
-
-    pub fn setup_experiment(&mut self, start_time: f64) -> Status {
-        const F: &str = "fmi2SetupExperiment";
-        if let Some(s) = self.check_mode(F, &[Instantiated]) {
-            return s;
-        }
-        if !start_time.is_finite() {
-            return self.error(F, format!("startTime {start_time} is not finite"));
-        }
-        match Plant::new(*self.core.plant.params(), start_time) {
-            Ok(plant) => {
-                self.core.plant = plant;
-                self.core.start_time = start_time;
-                self.core.last_successful_time = start_time;
-                self.event(format!("{F}: startTime = {start_time}"));
-                Status::Ok
-            }
-            Err(e) => self.error(F, e),
-        }
-    }
-
-    pub fn enter_initialization_mode(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2EnterInitializationMode", &[Instantiated]) {
-            return s;
-        }
-        self.core.mode = InitializationMode;
-        self.event("fmi2EnterInitializationMode");
-        Status::Ok
-    }
-
-    pub fn exit_initialization_mode(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2ExitInitializationMode", &[InitializationMode]) {
-            return s;
-        }
-        self.core.mode = StepComplete;
-        self.event("fmi2ExitInitializationMode");
-        Status::Ok
-    }
-
-    pub fn terminate(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2Terminate", &[StepComplete, StepFailed]) {
-            return s;
-        }
-        self.core.mode = Terminated;
-        self.event("fmi2Terminate");
-        Status::Ok
-    }
-
-    pub fn reset(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2Reset", RESET_OR_FREE) {
-            return s;
-        }
+    fn reset_to_defaults(&mut self) {
         self.core = Core::new();
-        self.event("fmi2Reset: back to Instantiated with default parameters");
-        Status::Ok
     }
 
     /// `fmi2SetReal`: all values are checked before any is applied, so a refused call changes
     /// nothing.
-    pub fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
+    fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
         const F: &str = "fmi2SetReal";
         if let Some(s) = self.check_mode(F, SETTERS) {
             return s;
@@ -179,7 +128,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
+    fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
         const F: &str = "fmi2SetInteger";
         if let Some(s) = self.check_mode(F, SETTERS) {
             return s;
@@ -205,31 +154,7 @@ impl Instance {
         Status::Ok
     }
 
-    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
-    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
-        (self.core.mode == StepComplete).then(|| {
-            self.error(
-                function,
-                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
-            )
-        })
-    }
-
-    /// Rebuild the plant from new parameters (before the first step, so nothing is lost).
-    fn apply_params(&mut self, function: &str, params: PlantParams) -> Result<(), Status> {
-        if let Some(message) = variables::out_of_range(&params) {
-            return Err(self.error(function, message));
-        }
-        match Plant::new(params, self.core.start_time) {
-            Ok(plant) => {
-                self.core.plant = plant;
-                Ok(())
-            }
-            Err(e) => Err(self.error(function, e)),
-        }
-    }
-
-    pub fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
+    fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
         const F: &str = "fmi2GetReal";
         if let Some(s) = self.check_mode(F, GETTERS) {
             return s;
@@ -250,7 +175,7 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
+    fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
         const F: &str = "fmi2GetInteger";
         if let Some(s) = self.check_mode(F, GETTERS) {
             return s;
@@ -264,26 +189,7 @@ impl Instance {
         Status::Ok
     }
 
-    /// Boolean and String variables: the plant has none, so any value reference is unknown.
-    pub fn no_such_variables(
-        &mut self,
-        function: &str,
-        allowed: &[State],
-        vrs: &[ValueReference],
-    ) -> Status {
-        if let Some(s) = self.check_mode(function, allowed) {
-            return s;
-        }
-        match vrs.first() {
-            None => Status::Ok,
-            Some(vr) => self.error(
-                function,
-                format!("unknown value reference {vr} (this FMU has no variables of this type)"),
-            ),
-        }
-    }
-
-    pub fn do_step(&mut self, current: f64, h: f64) -> Status {
+    fn do_step(&mut self, current: f64, h: f64) -> Status {
         const F: &str = "fmi2DoStep";
         if let Some(s) = self.check_mode(F, &[StepComplete]) {
             return s;
@@ -321,12 +227,38 @@ impl Instance {
             Err(e) => {
                 self.core.mode = StepFailed;
                 self.core.wants_to_terminate = true;
-                self.logger.log(
+                self.protocol.logger.log(
                     Category::Discard,
                     &format!("{F}: step from t = {current} by {h} s refused: {e}"),
                 );
                 Status::Discard
             }
+        }
+    }
+}
+
+impl Instance {
+    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
+    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+        (self.core.mode == StepComplete).then(|| {
+            self.error(
+                function,
+                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
+            )
+        })
+    }
+
+    /// Rebuild the plant from new parameters (before the first step, so nothing is lost).
+    fn apply_params(&mut self, function: &str, params: PlantParams) -> Result<(), Status> {
+        if let Some(message) = variables::out_of_range(&params) {
+            return Err(self.error(function, message));
+        }
+        match Plant::new(params, self.core.start_time) {
+            Ok(plant) => {
+                self.core.plant = plant;
+                Ok(())
+            }
+            Err(e) => Err(self.error(function, e)),
         }
     }
 }

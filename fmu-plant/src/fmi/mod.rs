@@ -4,12 +4,13 @@
 //! |---|---|
 //! | `variables.rs` | the interface table (value references, units, descriptions) and the GUID |
 //! | `model_description.rs` | `modelDescription.xml`, generated from the table |
-//! | `instance.rs` | the state machine and the calls, in Rust types |
-//! | `exports.rs` | the `extern "C"` functions (pointer checks, panic barrier) |
+//! | `instance.rs` | the plant's side of each call (a `fmi2_slave::slave::Slave`), in Rust types |
+//! | `exports.rs` | the `extern "C"` functions: `fmi2_slave::export_fmi2!` over the instance |
 //! | `snapshot.rs` | the serialized FMU state (versioned byte layout) |
 //!
-//! The generic parts (states and the calls each allows, the logger, the instance registry and
-//! the pointer helpers) live once in the shared `fmi2-slave` crate, used by both FMUs.
+//! The protocol (the state machine, the C ABI with its pointer checks and panic barrier, the
+//! model description's XML, the GUID, the logger) lives once in the shared `fmi2-slave` crate,
+//! used by both FMUs.
 
 pub mod exports;
 mod instance;

@@ -18,6 +18,16 @@ use super::variables::guid;
 const MAGIC: &[u8; 8] = b"HESSFMU\0";
 const VERSION: u32 = 1;
 
+impl fmi2_slave::slave::Serialized for Core {
+    fn encode(&self) -> Vec<u8> {
+        encode(self)
+    }
+
+    fn decode(bytes: &[u8]) -> Result<Self, String> {
+        decode(bytes)
+    }
+}
+
 pub fn encode(core: &Core) -> Vec<u8> {
     let mut w = Vec::with_capacity(512);
     w.extend_from_slice(MAGIC);

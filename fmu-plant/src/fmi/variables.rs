@@ -501,7 +501,6 @@ pub fn integer(vr: ValueReference) -> Option<&'static Variable> {
 /// The GUID: a hash of the interface (names, value references, kinds, units, default values), so
 /// that it changes whenever the interface does and an FMU with stale metadata is refused.
 pub fn guid() -> &'static str {
-    // Stored inline (not as a heap String), so nothing is lost when the library is dlclosed.
     static GUID: std::sync::OnceLock<[u8; 38]> = std::sync::OnceLock::new();
     let bytes = GUID.get_or_init(|| {
         let defaults = PlantParams::default();
@@ -517,24 +516,7 @@ pub fn guid() -> &'static str {
             };
             text.push_str(&format!("{}|{}|{}|{}\n", v.name, v.vr, v.unit, kind));
         }
-        // FNV-1a, 128 bit.
-        let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
-        for b in text.bytes() {
-            h ^= b as u128;
-            h = h.wrapping_mul(0x0000000001000000000000000000013B);
-        }
-        let x = format!("{h:032x}");
-        format!(
-            "{{{}-{}-{}-{}-{}}}",
-            &x[0..8],
-            &x[8..12],
-            &x[12..16],
-            &x[16..20],
-            &x[20..32]
-        )
-        .into_bytes()
-        .try_into()
-        .expect("a GUID is 38 ASCII characters")
+        fmi2_slave::guid::of_interface(&text)
     });
     std::str::from_utf8(bytes).expect("ASCII")
 }

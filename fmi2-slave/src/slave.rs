@@ -1,0 +1,260 @@
+//! What a model implements to be exported as an FMI 2.0 Co-Simulation slave ([`Slave`]), and
+//! the FMU states it hands out ([`FmuStates`]). The C ABI over it is [`crate::exports`]; a model
+//! crate implements [`Slave`] on its instance type and calls [`crate::export_fmi2!`] once.
+
+use std::collections::HashSet;
+use std::marker::PhantomData;
+
+use crate::logger::{Category, Logger};
+use crate::protocol::{GETTERS, RESET_OR_FREE, SETTERS, State, Status};
+
+/// One instance of a model behind the FMI 2.0 CS calls, in plain Rust types. The provided
+/// methods are the protocol's (logging an error enters `Error`, a call in a state that does
+/// not allow it is refused); the required ones are the model's.
+pub trait Slave: Sized {
+    /// Everything an FMU state (`fmi2GetFMUstate`) captures, and its bytes.
+    type Snapshot: Clone + Serialized;
+
+    /// The GUID of the model description `fmi2Instantiate` must be given.
+    fn guid() -> &'static str;
+    /// A new instance in `Instantiated` with default parameters, logging through `protocol`.
+    fn new(protocol: Protocol<Self::Snapshot>) -> Self;
+    fn protocol(&self) -> &Protocol<Self::Snapshot>;
+    fn protocol_mut(&mut self) -> &mut Protocol<Self::Snapshot>;
+    /// The state of the CS state machine (part of the snapshot).
+    fn mode(&self) -> State;
+    fn set_mode(&mut self, mode: State);
+
+    /// `fmi2SetupExperiment` with a finite start time: start the model's clock there.
+    fn start_at(&mut self, start_time: f64) -> Result<(), String>;
+    /// `fmi2ExitInitializationMode`: make the model ready to step from its parameters; `Ok`
+    /// with what the log line should say of it (may be empty).
+    fn initialize(&mut self) -> Result<String, String> {
+        Ok(String::new())
+    }
+    /// `fmi2Reset`: back to the defaults, as after `fmi2Instantiate` (the mode included).
+    fn reset_to_defaults(&mut self);
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status;
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status;
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status;
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status;
+    /// `fmi2GetBoolean` (values as `fmi2Boolean`); by default the model has no Boolean variables.
+    fn get_boolean(&mut self, vrs: &[u32], _out: &mut [i32]) -> Status {
+        self.no_variables_of("fmi2GetBoolean", GETTERS, vrs, "Boolean")
+    }
+    fn set_boolean(&mut self, vrs: &[u32], _values: &[i32]) -> Status {
+        self.no_variables_of("fmi2SetBoolean", SETTERS, vrs, "Boolean")
+    }
+    /// `fmi2DoStep` from `current` by `h`.
+    fn do_step(&mut self, current: f64, h: f64) -> Status;
+    /// `fmi2LastSuccessfulTime`.
+    fn last_successful_time(&self) -> f64;
+    /// `fmi2Terminated`: whether the slave asks the master to end the simulation.
+    fn wants_to_terminate(&self) -> bool;
+    /// A copy of everything for `fmi2GetFMUstate`.
+    fn snapshot(&self) -> Self::Snapshot;
+    /// `fmi2SetFMUstate`: refused (nothing changes) when the state does not fit.
+    fn restore(&mut self, snapshot: &Self::Snapshot) -> Result<(), String>;
+
+    fn setup_experiment(&mut self, start_time: f64) -> Status {
+        const F: &str = "fmi2SetupExperiment";
+        if let Some(s) = self.check_mode(F, &[State::Instantiated]) {
+            return s;
+        }
+        if !start_time.is_finite() {
+            return self.error(F, format!("startTime {start_time} is not finite"));
+        }
+        match self.start_at(start_time) {
+            Ok(()) => {
+                self.event(format!("{F}: startTime = {start_time}"));
+                Status::Ok
+            }
+            Err(e) => self.error(F, e),
+        }
+    }
+
+    fn enter_initialization_mode(&mut self) -> Status {
+        self.transition(
+            "fmi2EnterInitializationMode",
+            &[State::Instantiated],
+            State::InitializationMode,
+        )
+    }
+
+    fn exit_initialization_mode(&mut self) -> Status {
+        const F: &str = "fmi2ExitInitializationMode";
+        if let Some(s) = self.check_mode(F, &[State::InitializationMode]) {
+            return s;
+        }
+        match self.initialize() {
+            Ok(what) => {
+                self.set_mode(State::StepComplete);
+                self.event(if what.is_empty() {
+                    F.to_string()
+                } else {
+                    format!("{F}: {what}")
+                });
+                Status::Ok
+            }
+            Err(e) => self.error(F, e),
+        }
+    }
+
+    fn terminate(&mut self) -> Status {
+        self.transition(
+            "fmi2Terminate",
+            &[State::StepComplete, State::StepFailed],
+            State::Terminated,
+        )
+    }
+
+    fn reset(&mut self) -> Status {
+        if let Some(s) = self.check_mode("fmi2Reset", RESET_OR_FREE) {
+            return s;
+        }
+        self.reset_to_defaults();
+        self.event("fmi2Reset: back to Instantiated with default parameters");
+        Status::Ok
+    }
+
+    /// A call that only moves the state machine from one of `from` to `to`.
+    fn transition(&mut self, function: &str, from: &[State], to: State) -> Status {
+        if let Some(s) = self.check_mode(function, from) {
+            return s;
+        }
+        self.set_mode(to);
+        self.event(function);
+        Status::Ok
+    }
+
+    /// Fail (and enter `Error`, as an `fmi2Error` return means) with a log line.
+    fn error(&mut self, function: &str, message: impl std::fmt::Display) -> Status {
+        self.protocol()
+            .logger
+            .log(Category::Error, &format!("{function}: {message}"));
+        if self.mode() != State::Fatal {
+            self.set_mode(State::Error);
+        }
+        Status::Error
+    }
+
+    fn event(&self, message: impl std::fmt::Display) {
+        self.protocol()
+            .logger
+            .log(Category::Events, &message.to_string());
+    }
+
+    /// Check the call sequence; an illegal call logs and returns `Some(Error)`.
+    fn check_mode(&mut self, function: &str, allowed: &[State]) -> Option<Status> {
+        if allowed.contains(&self.mode()) {
+            None
+        } else {
+            let mode = self.mode();
+            Some(self.error(function, format!("illegal call in state {mode:?}")))
+        }
+    }
+
+    /// A getter or setter of a type the model has no variables of: any value reference is
+    /// unknown (an empty call is fine).
+    fn no_variables_of(
+        &mut self,
+        function: &str,
+        allowed: &[State],
+        vrs: &[u32],
+        type_name: &str,
+    ) -> Status {
+        if let Some(s) = self.check_mode(function, allowed) {
+            return s;
+        }
+        match vrs.first() {
+            None => Status::Ok,
+            Some(vr) => self.error(
+                function,
+                format!("unknown value reference {vr} (this FMU has no {type_name} variables)"),
+            ),
+        }
+    }
+}
+
+/// What an instance keeps for the protocol besides its model: the importer's logger and the
+/// FMU states it handed out.
+pub struct Protocol<T> {
+    pub logger: Logger,
+    pub states: FmuStates<T>,
+}
+
+impl<T> Protocol<T> {
+    pub fn new(logger: Logger) -> Self {
+        Self {
+            logger,
+            states: FmuStates::default(),
+        }
+    }
+}
+
+/// An FMU state's bytes (`fmi2SerializeFMUstate`), versioned by the model.
+pub trait Serialized: Sized {
+    fn encode(&self) -> Vec<u8>;
+    /// Refuses bytes that are not a serialized state of this model, saying why.
+    fn decode(bytes: &[u8]) -> Result<Self, String>;
+}
+
+/// The FMU states an instance handed out (`Box<T>` behind each `fmi2FMUstate`), owned here and
+/// dropped with the instance, so nothing leaks if the importer forgets `fmi2FreeFMUstate`. A
+/// pointer is used only once it is found here.
+pub struct FmuStates<T> {
+    live: HashSet<usize>,
+    _owns: PhantomData<Box<T>>,
+}
+
+impl<T> Default for FmuStates<T> {
+    fn default() -> Self {
+        Self {
+            live: HashSet::new(),
+            _owns: PhantomData,
+        }
+    }
+}
+
+// A pointer argument is dereferenced only once it is found among the Boxes `insert` made: any
+// other pointer, NULL or dangling, is refused without being read, so these are safe to call.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
+impl<T> FmuStates<T> {
+    /// Keep `state`; its address is the `fmi2FMUstate` handed out.
+    pub fn insert(&mut self, state: T) -> *mut T {
+        let ptr = Box::into_raw(Box::new(state));
+        self.live.insert(ptr as usize);
+        ptr
+    }
+
+    pub fn owns(&self, ptr: *const T) -> bool {
+        !ptr.is_null() && self.live.contains(&(ptr as usize))
+    }
+
+    pub fn get(&self, ptr: *const T) -> Option<&T> {
+        // SAFETY: an address in `live` is a Box<T> made by `insert` and not yet removed.
+        self.owns(ptr).then(|| unsafe { &*ptr })
+    }
+
+    pub fn get_mut(&mut self, ptr: *mut T) -> Option<&mut T> {
+        // SAFETY: as in `get`; `&mut self` makes the borrow unique.
+        self.owns(ptr).then(|| unsafe { &mut *ptr })
+    }
+
+    /// Give a state back; `None` if it is not one of ours.
+    pub fn remove(&mut self, ptr: *mut T) -> Option<T> {
+        // SAFETY: it was registered by `insert` and is now unregistered, so freed once.
+        self.live
+            .remove(&(ptr as usize))
+            .then(|| *unsafe { Box::from_raw(ptr) })
+    }
+}
+
+impl<T> Drop for FmuStates<T> {
+    fn drop(&mut self) {
+        for &ptr in &self.live {
+            // SAFETY: every address in `live` is a live Box<T> made by `insert`.
+            drop(unsafe { Box::from_raw(ptr as *mut T) });
+        }
+    }
+}
