@@ -1,0 +1,46 @@
+//! DNV's libcosim (the Open Simulation Platform's master, through `libcosimpy`) as a second
+//! co-simulation master beside fmpy (`tools/libcosim_checks.py`): the packaged plant alone,
+//! and `HessSystem.ssp` loaded by libcosim natively. Each is compared bit for bit with fmpy
+//! stepping the same binaries under libcosim's conventions (the script's docstring: every
+//! connection passed once in initialization mode, a Jacobi step, time in integer nanoseconds) —
+//! not fmpy's own SSP master, whose connections start at 0.0 (`ssp_fmpy.rs`).
+
+use std::path::Path;
+use std::process::Command;
+
+fn run(check: &str, path: &Path, extra: &[&str]) {
+    let out = Command::new(e2e::python())
+        .arg(e2e::workspace_root().join("tools/libcosim_checks.py"))
+        .arg(check)
+        .arg(path)
+        .args(extra)
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "libcosim_checks.py {check} failed:\n{stdout}\n{stderr}"
+    );
+    assert!(
+        stdout.contains("bit-identical"),
+        "libcosim_checks.py {check} did not report its comparison:\n{stdout}"
+    );
+}
+
+#[test]
+fn libcosim_steps_the_plant_as_fmpy_does() {
+    let seed = e2e::seed::test_seed("libcosim_steps_the_plant_as_fmpy_does", 20261223);
+    run(
+        "plant",
+        &e2e::plant_fmu(),
+        &["--steps", "2000", "--seed", &seed.to_string()],
+    );
+}
+
+#[test]
+fn libcosim_runs_the_ssp_system_as_fmpy_does_under_its_conventions() {
+    // 1200 s at 0.2 s: across the SIC switch from MPC+ 0.5 Hz to MPC+ 0.05 Hz at 1089 s.
+    run("ssp", &e2e::system_ssp(), &["--steps", "6000"]);
+}
