@@ -3,7 +3,7 @@
 against fmpy stepping the same binaries with libcosim's conventions.
 
     libcosim_checks.py plant FMU [--steps N] [--step-size H] [--seed S]
-    libcosim_checks.py ssp SSP [--steps N] [--step-size H]
+    libcosim_checks.py ssp SSP [--steps N] [--step-size H] [--integer COMPONENT.NAME=VALUE ...]
 
 `plant`: libcosim steps the plant alone, its inputs i_b and i_sc set by an override
 manipulator before each step (a pseudo-random sequence of the seed, printed); fmpy's FMU2Slave
@@ -20,8 +20,9 @@ controller's first sample sees the plant's initial outputs and the plant its zer
 previous transfer (a Jacobi scheme), then every connection is transferred; (3) time is counted
 in integer nanoseconds, the step size passed is the difference of two converted points. Every Real output of
 both components after every step but the controller's wall-clock `solve_time` must be
-bit-identical. libcosim ignores FMI 2.0 Enumeration
-variables (it says so), so the controller runs with its default arm in both masters.
+bit-identical. `--integer controller.arm=3` sets an Integer parameter in both masters before
+initialization (libcosim ignores FMI 2.0 Enumeration variables, which is why the controller's
+choices are Integer codes).
 
 Exit status 0 on agreement, 1 with the first differences otherwise.
 """
@@ -178,6 +179,16 @@ def check_ssp(args):
         index = {i.name.decode(): i.index for i in ex.slave_infos()}
 
         slaves = {name: FmpySlave(os.path.join(ssp_dir, src), name, tmp) for name, src in components.items()}
+        for setting in args.integer:
+            target, value = setting.split("=", 1)
+            name, variable = target.split(".", 1)
+            vr = {v.name.decode(): v.reference for v in ex.slave_variables(index[name])}
+            if variable not in vr:
+                sys.exit(f"libcosim does not offer {target} (an FMI 2.0 Enumeration is ignored by it)")
+            if not ex.integer_initial_value(index[name], vr[variable], int(value)):
+                sys.exit(f"libcosim refused {setting}")
+            slaves[name].fmu.setInteger([slaves[name].vr[variable]], [int(value)])
+            print(f"ssp: {setting} in both masters")
         transfer(slaves, links)  # (1): once in initialization mode
         for s in slaves.values():
             s.fmu.exitInitializationMode()
@@ -198,6 +209,14 @@ def check_ssp(args):
                 if not compare(name, observer.last_real_values(index[name], cosim_vrs[name]), s.read_outputs(), names, k):
                     return False
             transfer(slaves, links)
+        for setting in args.integer:  # libcosim kept the setting (it ignores what it cannot set)
+            target, value = setting.split("=", 1)
+            name, variable = target.split(".", 1)
+            vr = {v.name.decode(): v.reference for v in ex.slave_variables(index[name])}
+            held = observer.last_integer_values(index[name], [vr[variable]])[0]
+            if held != int(value) or slaves[name].fmu.getInteger([slaves[name].vr[variable]])[0] != int(value):
+                print(f"ssp: {setting} not held: libcosim has {held}")
+                return False
         for s in slaves.values():
             s.close()
     counts = ", ".join(f"{n} {len(s.outputs)}" for n, s in slaves.items())
@@ -212,6 +231,7 @@ def main():
     p.add_argument("--steps", type=int, default=600)
     p.add_argument("--step-size", type=float, default=0.2)
     p.add_argument("--seed", type=int, default=20261223)
+    p.add_argument("--integer", action="append", default=[], metavar="COMPONENT.NAME=VALUE")
     args = p.parse_args()
     ok = check_plant(args) if args.check == "plant" else check_ssp(args)
     sys.exit(0 if ok else 1)

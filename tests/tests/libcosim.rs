@@ -44,3 +44,14 @@ fn libcosim_runs_the_ssp_system_as_fmpy_does_under_its_conventions() {
     // 1200 s at 0.2 s: across the SIC switch from MPC+ 0.5 Hz to MPC+ 0.05 Hz at 1089 s.
     run("ssp", &e2e::system_ssp(), &["--steps", "6000"]);
 }
+
+#[test]
+fn a_libcosim_user_sets_the_controller_s_arm() {
+    // 3 = mpc-minus (the Integer code the model description documents): set before
+    // initialization in both masters, read back from libcosim, the runs bit-identical.
+    run(
+        "ssp",
+        &e2e::system_ssp(),
+        &["--steps", "600", "--integer", "controller.arm=3"],
+    );
+}

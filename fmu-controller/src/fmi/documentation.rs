@@ -24,7 +24,7 @@ pub fn documentation_html() -> String {
             Access::BooleanParameter(_) => ("parameter", "Boolean", String::new()),
             Access::EnumParameter(e) => (
                 "parameter",
-                "Enumeration",
+                "Integer (code)",
                 e.items()
                     .iter()
                     .enumerate()

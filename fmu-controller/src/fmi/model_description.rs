@@ -4,9 +4,7 @@
 
 use orchestrator::runner::digital::DigitalConfig;
 
-use fmi2_slave::model_description::{
-    self, Dependencies, Description, Element, Enumeration, Output, real,
-};
+use fmi2_slave::model_description::{self, Dependencies, Description, Element, Output, real};
 
 use super::variables::{
     Access, BoolParameter, EnumParameter, VARIABLES, Variable, config_json, guid, lookup,
@@ -52,7 +50,6 @@ any communication step dividing the sample times gives the same result. Zero com
 pub fn model_description_xml() -> String {
     let defaults = config_json(&DigitalConfig::default());
     let cfg = DigitalConfig::default();
-    let enums = [EnumParameter::Arm, EnumParameter::DemandSource];
     Description {
         model_name: MODEL_NAME,
         model_identifier: MODEL_IDENTIFIER,
@@ -62,13 +59,9 @@ pub fn model_description_xml() -> String {
         description: DESCRIPTION,
         guid: guid(),
         units: UNITS,
-        enumerations: enums
-            .iter()
-            .map(|e| Enumeration {
-                type_name: e.type_name(),
-                items: e.items(),
-            })
-            .collect(),
+        // The choices are Integer codes, not Enumerations: every FMI 2.0 master can set an
+        // Integer (libcosim ignores Enumeration variables); the codes are in the descriptions.
+        enumerations: Vec::new(),
         log_categories: LOG_CATEGORIES,
         default_experiment: ("0", "3267", "0.2"),
         variables: VARIABLES
@@ -144,8 +137,7 @@ fn variable(
                 EnumParameter::DemandSource => cfg.demand_source as i32,
             };
             parameter(
-                Element::new("Enumeration")
-                    .attr("declaredType", e.type_name())
+                Element::new("Integer")
                     .attr("min", 1)
                     .attr("max", e.items().len())
                     .attr("start", start),
@@ -155,7 +147,10 @@ fn variable(
     model_description::Variable {
         name: v.name.clone(),
         value_reference: v.vr,
-        description: v.description.clone(),
+        description: match &v.access {
+            Access::EnumParameter(e) => format!("{}; {}", v.description, e.codes()),
+            _ => v.description.clone(),
+        },
         causality,
         variability,
         initial,

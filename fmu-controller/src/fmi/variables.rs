@@ -67,6 +67,17 @@ impl EnumParameter {
         }
     }
 
+    /// "Integer code: 1 = sic, 2 = baseline, …": what the FMI 2.0 variable's values mean.
+    pub fn codes(self) -> String {
+        let items: Vec<String> = self
+            .items()
+            .iter()
+            .enumerate()
+            .map(|(i, (name, _))| format!("{} = {name}", i + 1))
+            .collect();
+        format!("Integer code: {}", items.join(", "))
+    }
+
     /// `(name, description)` of the items 1..=n.
     pub fn items(self) -> Vec<(&'static str, &'static str)> {
         match self {
@@ -379,7 +390,8 @@ pub fn guid() -> &'static str {
                     format!("ip:{}:[{min},{max}]", lookup(&defaults, path))
                 }
                 Access::BooleanParameter(b) => format!("bp:{b:?}"),
-                Access::EnumParameter(e) => format!("ep:{e:?}:{:?}", e.items()),
+                // "ec": an Enumeration written as an Integer code (was "ep", a declared type).
+                Access::EnumParameter(e) => format!("ec:{e:?}:{:?}", e.items()),
             };
             text.push_str(&format!("{}|{}|{}|{}\n", v.name, v.vr, v.unit, kind));
         }
