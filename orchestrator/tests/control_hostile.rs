@@ -41,13 +41,30 @@ enum Expect {
 }
 use Expect::*;
 
+/// Every case: its name, the input, what the decision must show.
 fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
-    let with = |f: &dyn Fn(&mut ControllerInput)| {
-        let mut i = NOMINAL;
-        f(&mut i);
-        i
-    };
-    let v_max = 625.0;
+    [
+        demand_cases(),
+        battery_cases(),
+        sc_cases(),
+        both_cases(),
+        estimate_and_time_cases(),
+    ]
+    .concat()
+}
+
+/// The nominal input changed by `f`.
+fn with(f: &dyn Fn(&mut ControllerInput)) -> ControllerInput {
+    let mut i = NOMINAL;
+    f(&mut i);
+    i
+}
+
+/// v_SC,max of the presets (V).
+const V_MAX: f64 = 625.0;
+
+/// The demand: spikes, the accepted extremes, zero.
+fn demand_cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
     vec![
         ("nominal", NOMINAL, vec![Bounded]),
         (
@@ -67,6 +84,12 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
         ),
         ("-1e5 kW", with(&|i| i.p_demand_kw = -1e5), vec![Unmet]),
         ("zero demand", with(&|i| i.p_demand_kw = 0.0), vec![Bounded]),
+    ]
+}
+
+/// The battery at and beyond its SoC bounds.
+fn battery_cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
+    vec![
         (
             "SoC_b at its lower bound 0.2, traction",
             with(&|i| {
@@ -123,10 +146,16 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
             }),
             vec![NoBatteryDischarge, Unmet],
         ),
+    ]
+}
+
+/// The SC at and beyond its voltage band.
+fn sc_cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
+    vec![
         (
             "v_sc at 50 % (lower bound), traction",
             with(&|i| {
-                i.v_sc = 0.5 * v_max;
+                i.v_sc = 0.5 * V_MAX;
                 i.p_demand_kw = 150.0
             }),
             vec![NoScDischarge],
@@ -134,7 +163,7 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
         (
             "v_sc at 99 % (upper bound), regeneration",
             with(&|i| {
-                i.v_sc = 0.99 * v_max;
+                i.v_sc = 0.99 * V_MAX;
                 i.p_demand_kw = -150.0
             }),
             vec![NoScCharge],
@@ -142,7 +171,7 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
         (
             "v_sc at 30 % (below its band), traction",
             with(&|i| {
-                i.v_sc = 0.3 * v_max;
+                i.v_sc = 0.3 * V_MAX;
                 i.p_demand_kw = 150.0
             }),
             vec![NoScDischarge],
@@ -150,7 +179,7 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
         (
             "v_sc at 120 % (above v_max), regeneration",
             with(&|i| {
-                i.v_sc = 1.2 * v_max;
+                i.v_sc = 1.2 * V_MAX;
                 i.p_demand_kw = -150.0
             }),
             vec![NoScCharge],
@@ -158,14 +187,20 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
         ("v_sc = 1 V", with(&|i| i.v_sc = 1.0), vec![NoScDischarge]),
         (
             "v_sc = 2 v_max (the accepted maximum)",
-            with(&|i| i.v_sc = 2.0 * v_max),
+            with(&|i| i.v_sc = 2.0 * V_MAX),
             vec![NoScCharge],
         ),
+    ]
+}
+
+/// Both storages at once.
+fn both_cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
+    vec![
         (
             "both storages empty, traction spike",
             with(&|i| {
                 i.soc_b = 0.2;
-                i.v_sc = 0.5 * v_max;
+                i.v_sc = 0.5 * V_MAX;
                 i.p_demand_kw = 1e3
             }),
             vec![NoBatteryDischarge, NoScDischarge, Unmet],
@@ -174,11 +209,17 @@ fn cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
             "both storages full, regeneration spike",
             with(&|i| {
                 i.soc_b = 0.9;
-                i.v_sc = 0.99 * v_max;
+                i.v_sc = 0.99 * V_MAX;
                 i.p_demand_kw = -1e3
             }),
             vec![NoBatteryCharge, NoScCharge, Unmet],
         ),
+    ]
+}
+
+/// Absurd R_s estimates and times.
+fn estimate_and_time_cases() -> Vec<(&'static str, ControllerInput, Vec<Expect>)> {
+    vec![
         (
             "stale R_s estimate 10x",
             with(&|i| i.r_s_hat = 0.64),

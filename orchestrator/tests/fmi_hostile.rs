@@ -324,6 +324,26 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     };
     let good_md = fixture_model_description(true);
 
+    refuse_broken_archives(&mut c, &good_md);
+    refuse_hostile_archives(&mut c, &good_md);
+    refuse_broken_model_descriptions(&mut c, &good_md);
+    refuse_broken_binaries(&mut c, &good_md);
+
+    // Each refusal has its own text.
+    let mut texts: Vec<&str> = c.refused.iter().map(|(_, e)| e.as_str()).collect();
+    texts.sort();
+    texts.dedup();
+    println!(
+        "{} broken FMUs refused, {} distinct error texts",
+        c.refused.len(),
+        texts.len()
+    );
+    assert!(c.refused.len() >= 10);
+    assert!(!c.dir.path().parent().unwrap().join("evil.txt").exists());
+}
+
+/// Cases 1–4: archives that are not, or not shaped as, an FMU.
+fn refuse_broken_archives(c: &mut Corpus, good_md: &str) {
     // 1. Empty file.
     let p = c.path("empty.fmu");
     std::fs::write(&p, b"").unwrap();
@@ -350,7 +370,7 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
         &p,
         &[(
             "MyModel/modelDescription.xml".into(),
-            good_md.clone().into_bytes(),
+            good_md.to_string().into_bytes(),
         )],
     );
     c.refuse(
@@ -375,10 +395,13 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
         open_error(&p),
         "cannot read modelDescription.xml",
     );
+}
 
+/// Cases 5–8: hostile contents: not UTF-8, a huge declared size, a zip bomb, path traversal.
+fn refuse_hostile_archives(c: &mut Corpus, good_md: &str) {
     // 5. Model description that is not UTF-8.
     let p = c.path("latin1.fmu");
-    let mut latin1 = good_md.clone().into_bytes();
+    let mut latin1 = good_md.to_string().into_bytes();
     latin1.extend_from_slice(b"<!-- caf\xe9 -->");
     write_zip(&p, &[("modelDescription.xml".into(), latin1)]);
     c.refuse(
@@ -392,7 +415,7 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     write_zip(
         &p,
         &[
-            md_entry(&good_md),
+            md_entry(good_md),
             ("resources/big.bin".into(), vec![7u8; 10]),
         ],
     );
@@ -411,7 +434,7 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     write_zip(
         &p,
         &[
-            md_entry(&good_md),
+            md_entry(good_md),
             ("resources/bomb.bin".into(), vec![0u8; 64 << 20]),
         ],
     );
@@ -430,7 +453,7 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     write_zip(
         &p,
         &[
-            md_entry(&good_md),
+            md_entry(good_md),
             ("resources/bomb.bin".into(), vec![0u8; 64 << 20]),
         ],
     );
@@ -451,14 +474,17 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     .enumerate()
     {
         let p = c.path(&format!("traversal{i}.fmu"));
-        write_zip(&p, &[md_entry(&good_md), (name.into(), b"owned".to_vec())]);
+        write_zip(&p, &[md_entry(good_md), (name.into(), b"owned".to_vec())]);
         c.refuse(
             &format!("path traversal {name:?}"),
             open_error(&p),
             "escapes the extraction folder (absolute path or `..`); refusing to extract",
         );
     }
+}
 
+/// Cases 9–13: model descriptions the rules refuse.
+fn refuse_broken_model_descriptions(c: &mut Corpus, good_md: &str) {
     // 9. modelIdentifier with a path: would load a library outside the FMU.
     let p = c.path("identifier.fmu");
     let evil = good_md.replace(
@@ -523,13 +549,16 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
         open_error(&p),
         "no <CoSimulation> element: this FMU offers no Co-Simulation interface",
     );
+}
 
+/// Cases 14–15: binaries that are not FMI libraries.
+fn refuse_broken_binaries(c: &mut Corpus, good_md: &str) {
     // 14. The binary is not a shared library.
     let p = c.path("garbage-binary.fmu");
     write_zip(
         &p,
         &[
-            md_entry(&good_md),
+            md_entry(good_md),
             (
                 "binaries/linux64/cosim.so".into(),
                 b"\x7fELF but not really".to_vec(),
@@ -557,7 +586,7 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
     write_zip(
         &p,
         &[
-            md_entry(&good_md),
+            md_entry(good_md),
             (
                 "binaries/linux64/cosim.so".into(),
                 std::fs::read(&so).unwrap(),
@@ -569,16 +598,4 @@ fn a_corpus_of_broken_fmus_is_refused_with_clear_errors() {
         open_error(&p),
         "does not export the FMI 2.0 function fmi2GetTypesPlatform",
     );
-
-    // Each refusal has its own text.
-    let mut texts: Vec<&str> = c.refused.iter().map(|(_, e)| e.as_str()).collect();
-    texts.sort();
-    texts.dedup();
-    println!(
-        "{} broken FMUs refused, {} distinct error texts",
-        c.refused.len(),
-        texts.len()
-    );
-    assert!(c.refused.len() >= 10);
-    assert!(!c.dir.path().parent().unwrap().join("evil.txt").exists());
 }
