@@ -679,6 +679,34 @@ impl<'a> Harness<'a> {
 
     fn run(&mut self, a: &Action) -> Result<(), TestCaseError> {
         match a {
+            Action::SetDebugLogging { .. }
+            | Action::SetupExperiment { .. }
+            | Action::EnterInit(..)
+            | Action::ExitInit(..)
+            | Action::Terminate(..)
+            | Action::Reset(..) => self.run_lifecycle(a),
+            Action::GetReal { .. }
+            | Action::GetOther { .. }
+            | Action::SetReal { .. }
+            | Action::SetInteger { .. }
+            | Action::SetBoolean { .. }
+            | Action::SetString { .. } => self.run_values(a),
+            Action::GetFMUstate(..)
+            | Action::SetFMUstate(..)
+            | Action::FreeFMUstate(..)
+            | Action::SerializedSize(..)
+            | Action::Serialize(..)
+            | Action::DeSerialize(..) => self.run_state(a),
+            Action::Unsupported(..) | Action::DoStep { .. } | Action::StatusQuery { .. } => {
+                self.run_stepping(a)
+            }
+            Action::Progress(..) | Action::Versions | Action::Instantiate(..) => self.run_other(a),
+        }
+    }
+
+    /// The actions on logging, instantiation, initialization, termination, reset.
+    fn run_lifecycle(&mut self, a: &Action) -> Result<(), TestCaseError> {
+        match a {
             Action::SetDebugLogging {
                 comp,
                 on,
@@ -753,6 +781,14 @@ impl<'a> Harness<'a> {
                     self.m = FRESH;
                 }
             }
+            _ => unreachable!("not handled by run_lifecycle"),
+        }
+        Ok(())
+    }
+
+    /// The actions on getters and setters.
+    fn run_values(&mut self, a: &Action) -> Result<(), TestCaseError> {
+        match a {
             Action::GetReal {
                 comp,
                 vrs,
@@ -881,6 +917,14 @@ impl<'a> Harness<'a> {
                 };
                 self.check(F::SetString, *comp, st, vrs.is_empty())?;
             }
+            _ => unreachable!("not handled by run_values"),
+        }
+        Ok(())
+    }
+
+    /// The actions on FMU states.
+    fn run_state(&mut self, a: &Action) -> Result<(), TestCaseError> {
+        match a {
             Action::GetFMUstate(comp, out) => {
                 let (mut slot, null_slot, existing) = self.out_arg(*out);
                 let p: *mut fmi2FMUstate = if null_slot { null_mut() } else { &mut *slot };
@@ -1008,6 +1052,14 @@ impl<'a> Harness<'a> {
                     }
                 }
             }
+            _ => unreachable!("not handled by run_state"),
+        }
+        Ok(())
+    }
+
+    /// The actions on steps, status queries, unsupported functions.
+    fn run_stepping(&mut self, a: &Action) -> Result<(), TestCaseError> {
+        match a {
             Action::Unsupported(comp, k) => {
                 let c = self.comp(*comp);
                 let vr = [0u32];
@@ -1130,6 +1182,14 @@ impl<'a> Harness<'a> {
                 };
                 self.check(f, *comp, st, valid)?;
             }
+            _ => unreachable!("not handled by run_stepping"),
+        }
+        Ok(())
+    }
+
+    /// The actions on progress, versions, a second instance.
+    fn run_other(&mut self, a: &Action) -> Result<(), TestCaseError> {
+        match a {
             Action::Progress(k) => {
                 let live = Comp::Live;
                 let follow = match self.m.state {
@@ -1245,6 +1305,7 @@ impl<'a> Harness<'a> {
                     self.stats.calls += 1;
                 }
             }
+            _ => unreachable!("not handled by run_other"),
         }
         Ok(())
     }
