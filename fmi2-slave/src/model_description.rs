@@ -1,5 +1,5 @@
 //! `modelDescription.xml` of an FMI 2.0 Co-Simulation slave, written from a [`Description`]:
-//! each FMU says what it has (its units, types, log categories, variables and outputs) and this
+//! each FMU says what it has (its units, log categories, variables and outputs) and this
 //! writes the XML the same way for every FMU — the capability flags, the element order, the
 //! layout and the escaping.
 
@@ -16,7 +16,6 @@ pub struct Description<'a> {
     pub guid: &'a str,
     /// Unit name and its `<BaseUnit …/>` element.
     pub units: &'a [(&'a str, &'a str)],
-    pub enumerations: Vec<Enumeration<'a>>,
     /// Name and description of each `fmi2SetDebugLogging` category.
     pub log_categories: &'a [(&'a str, &'a str)],
     /// `DefaultExperiment`: start time, stop time and step size as written.
@@ -24,13 +23,6 @@ pub struct Description<'a> {
     pub variables: Vec<Variable>,
     /// The outputs in `ModelStructure/Outputs` (and `InitialUnknowns`) order.
     pub outputs: Vec<Output>,
-}
-
-/// A `SimpleType` with an `Enumeration`: its items numbered from 1.
-pub struct Enumeration<'a> {
-    pub type_name: &'a str,
-    /// Name and description of each item.
-    pub items: Vec<(&'a str, &'a str)>,
 }
 
 /// One `ScalarVariable` and its type element.
@@ -166,7 +158,8 @@ impl Description<'_> {
         ));
     }
 
-    /// Units, types, log categories and the default experiment.
+    /// Units, log categories and the default experiment (no type definitions: the FMUs declare
+    /// their choices as Integer codes, which every FMI 2.0 master can set).
     fn definitions(&self, x: &mut String) {
         x.push_str("  <UnitDefinitions>\n");
         for (name, base) in self.units {
@@ -176,25 +169,6 @@ impl Description<'_> {
             ));
         }
         x.push_str("  </UnitDefinitions>\n");
-        if !self.enumerations.is_empty() {
-            x.push_str("  <TypeDefinitions>\n");
-            for e in &self.enumerations {
-                x.push_str(&format!(
-                    "    <SimpleType name=\"{}\">\n      <Enumeration>\n",
-                    e.type_name
-                ));
-                for (i, (name, desc)) in e.items.iter().enumerate() {
-                    x.push_str(&format!(
-                        "        <Item name=\"{}\" value=\"{}\" description=\"{}\"/>\n",
-                        escape(name),
-                        i + 1,
-                        escape(desc)
-                    ));
-                }
-                x.push_str("      </Enumeration>\n    </SimpleType>\n");
-            }
-            x.push_str("  </TypeDefinitions>\n");
-        }
         x.push_str("  <LogCategories>\n");
         for (name, desc) in self.log_categories {
             x.push_str(&format!(

@@ -59,9 +59,6 @@ pub fn model_description_xml() -> String {
         description: DESCRIPTION,
         guid: guid(),
         units: UNITS,
-        // The choices are Integer codes, not Enumerations: every FMI 2.0 master can set an
-        // Integer (libcosim ignores Enumeration variables); the codes are in the descriptions.
-        enumerations: Vec::new(),
         log_categories: LOG_CATEGORIES,
         default_experiment: ("0", "3267", "0.2"),
         variables: VARIABLES
@@ -131,6 +128,8 @@ fn variable(
             };
             parameter(Element::new("Boolean").attr("start", start))
         }
+        // A choice is an Integer code, not an Enumeration: every FMI 2.0 master can set an
+        // Integer (libcosim ignores Enumeration variables); the codes are in the description.
         Access::EnumParameter(e) => {
             let start = match e {
                 EnumParameter::Arm => cfg.arm as i32,

@@ -55,7 +55,6 @@ pub fn model_description_xml() -> String {
         description: "Battery/supercapacitor HESS plant: first-order battery ECM with nonlinear OCV, monitored 18650 cell with noisy voltage sensor, SC RC model, energy meters",
         guid: guid(),
         units: UNITS,
-        enumerations: Vec::new(),
         log_categories: LOG_CATEGORIES,
         default_experiment: ("0", "1089", "1"),
         variables: VARIABLES.iter().map(|v| variable(v, &defaults)).collect(),
