@@ -145,6 +145,21 @@ pub fn python() -> PathBuf {
     path
 }
 
+/// Run `tools/<script>` with the test Python and `args`, print its output, and fail with both
+/// streams unless it exits 0; returns its standard output.
+pub fn run_tool<S: AsRef<std::ffi::OsStr>>(script: &str, args: &[S]) -> String {
+    let out = std::process::Command::new(python())
+        .arg(workspace_root().join("tools").join(script))
+        .args(args)
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    assert!(out.status.success(), "{script} failed:\n{stdout}\n{stderr}");
+    stdout
+}
+
 /// The plant FMU packaged with the native (host-glibc) binary (`HESS_FMU_NATIVE`, default
 /// `target/fmu/native/HessPlant.fmu`), to compare against the portable one; panics with the fix
 /// if it is missing.

@@ -3,29 +3,15 @@
 //! an FMU state serialized in one process and restored in another; and the same results, byte for
 //! byte, from the FMU with the native (host-glibc) binary.
 
-use std::process::Command;
-
 fn run_check(check: &str) {
     run_check_with(check, &[]);
 }
 
 fn run_check_with(check: &str, extra: &[&std::path::Path]) {
     let fmu = e2e::plant_fmu();
-    let script = e2e::workspace_root().join("tools/fmu_checks.py");
-    let out = Command::new(e2e::python())
-        .arg(&script)
-        .arg(&fmu)
-        .arg(check)
-        .args(extra)
-        .output()
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    println!("{stdout}");
-    assert!(
-        out.status.success(),
-        "fmu_checks.py {check} failed:\n{stdout}\n{stderr}"
-    );
+    let mut args = vec![fmu.as_os_str(), std::ffi::OsStr::new(check)];
+    args.extend(extra.iter().map(|p| p.as_os_str()));
+    e2e::run_tool("fmu_checks.py", &args);
 }
 
 #[test]

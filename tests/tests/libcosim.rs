@@ -5,24 +5,13 @@
 //! connection passed once in initialization mode, a Jacobi step, time in integer nanoseconds) —
 //! not fmpy's own SSP master, whose connections start at 0.0 (`ssp_fmpy.rs`).
 
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::Command;
 
 fn run(check: &str, path: &Path, extra: &[&str]) {
-    let out = Command::new(e2e::python())
-        .arg(e2e::workspace_root().join("tools/libcosim_checks.py"))
-        .arg(check)
-        .arg(path)
-        .args(extra)
-        .output()
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    println!("{stdout}");
-    assert!(
-        out.status.success(),
-        "libcosim_checks.py {check} failed:\n{stdout}\n{stderr}"
-    );
+    let mut args: Vec<&OsStr> = vec![OsStr::new(check), path.as_os_str()];
+    args.extend(extra.iter().map(OsStr::new));
+    let stdout = e2e::run_tool("libcosim_checks.py", &args);
     assert!(
         stdout.contains("bit-identical"),
         "libcosim_checks.py {check} did not report its comparison:\n{stdout}"

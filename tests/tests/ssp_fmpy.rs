@@ -4,8 +4,6 @@
 //! far is bit-identical). The run covers the SIC switch from MPC+ 0.5 Hz (T_s = 0.2 s) to MPC+
 //! 0.05 Hz (T_s = 1 s) at the end of the first drive cycle (1089 s).
 
-use std::process::Command;
-
 use orchestrator::fmi::ssp::simulate_ssp;
 
 fn compare(stop: f64, step: f64) {
@@ -15,20 +13,14 @@ fn compare(stop: f64, step: f64) {
     let result = simulate_ssp(&ssp, 0.0, stop, step).expect("hess simulate HessSystem.ssp");
     assert_eq!(result.rows.len(), (stop / step).round() as usize);
     result.write_csv(&csv).expect("write csv");
-    let out = Command::new(e2e::python())
-        .arg(e2e::workspace_root().join("tools/ssp_compare.py"))
-        .arg(&ssp)
-        .arg(&csv)
-        .arg(stop.to_string())
-        .arg(step.to_string())
-        .output()
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    println!("{stdout}");
-    assert!(
-        out.status.success(),
-        "ssp_compare.py failed:\n{stdout}\n{stderr}"
+    e2e::run_tool(
+        "ssp_compare.py",
+        &[
+            ssp.as_os_str(),
+            csv.as_os_str(),
+            stop.to_string().as_ref(),
+            step.to_string().as_ref(),
+        ],
     );
 }
 
