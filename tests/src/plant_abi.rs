@@ -26,7 +26,7 @@ macro_rules! plant_abi {
     ) => {
         /// One function pointer per FMI function.
         struct Table {
-            $( $sname: extern "C" fn() -> $sret, )*
+            $( $sname: unsafe extern "C" fn() -> $sret, )*
             $( $name: unsafe extern "C" fn($($ty),*) $(-> $ret)?, )*
         }
 
@@ -55,7 +55,8 @@ macro_rules! plant_abi {
 
         $(
             pub extern "C" fn $sname() -> $sret {
-                (table().0.$sname)()
+                // SAFETY: these take no arguments and return a static string.
+                unsafe { (table().0.$sname)() }
             }
         )*
         $(

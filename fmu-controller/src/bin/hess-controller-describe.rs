@@ -1,6 +1,6 @@
 //! Prints what `cargo xtask` packages from the controller's variable table (a separate binary so
 //! that no executable links the plant's and the controller's `fmi2*` exports together):
-//! `hess-controller-describe model-description | documentation`.
+//! `hess-controller-describe model-description | fmi3-model-description | documentation`.
 
 use std::process::ExitCode;
 
@@ -13,6 +13,13 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
+        Some("fmi3-model-description") => {
+            print!(
+                "{}",
+                hess_controller::fmi::model_description::fmi3_model_description_xml()
+            );
+            ExitCode::SUCCESS
+        }
         Some("documentation") => {
             print!(
                 "{}",
@@ -21,7 +28,9 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         _ => {
-            eprintln!("usage: hess-controller-describe model-description | documentation");
+            eprintln!(
+                "usage: hess-controller-describe model-description | fmi3-model-description | documentation"
+            );
             ExitCode::FAILURE
         }
     }

@@ -1,5 +1,5 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`DigitalController`], in
-//! plain Rust types, as a [`Slave`]: the C ABI of `fmi2-slave` converts pointers and calls
+//! plain Rust types, as a [`Slave`]: the C ABI of `fmi-slave` converts pointers and calls
 //! these methods.
 //!
 //! **Timing** (the controller's, not the master's): samples at `t_0 + n T_s` (`T_s` = 0.2 s for
@@ -15,11 +15,12 @@ use orchestrator::runner::digital::{
 };
 
 use super::variables::{self, Access, BoolParameter, EnumParameter, N_INPUTS, ValueReference};
-use fmi2_slave::logger::Category;
-use fmi2_slave::slave::{Protocol, Slave};
+use fmi_slave::logger::Category;
+use fmi_slave::protocol::Call;
+use fmi_slave::slave::{Protocol, Slave};
 
 use State::*;
-pub use fmi2_slave::protocol::{GETTERS, SETTERS, State, Status};
+pub use fmi_slave::protocol::{GETTERS, SETTERS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -67,6 +68,10 @@ impl Slave for Instance {
 
     fn guid() -> &'static str {
         variables::guid()
+    }
+    /// The choices (`arm`, `demand_source`): FMI 3.0 Enumerations.
+    fn is_enumeration(vr: ValueReference) -> bool {
+        variables::by_vr(vr).is_some_and(|v| matches!(v.access, Access::EnumParameter(_)))
     }
     fn new(protocol: Protocol<Core>) -> Self {
         Self {
@@ -123,15 +128,14 @@ impl Slave for Instance {
     }
 
     fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
-        const F: &str = "fmi2SetReal";
-        if let Some(s) = self.check_mode(F, SETTERS) {
+        if let Some(s) = self.check_mode(SETTERS) {
             return s;
         }
         let mut inputs = self.core.inputs;
         let mut config = self.core.config.clone();
         for (&vr, &value) in vrs.iter().zip(values) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             match &var.access {
                 Access::RealInput(i) => {
@@ -140,22 +144,22 @@ impl Slave for Instance {
                     inputs[*i] = value;
                 }
                 Access::RealParameter { path, min, max } => {
-                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                    if let Some(refused) = self.refuse_fixed_parameter(&var.name) {
                         return refused;
                     }
                     if !(value.is_finite() && *min <= value && value <= *max) {
-                        return self.error(
-                            F,
-                            format!("{} = {value} is outside its range [{min}, {max}]", var.name),
-                        );
+                        return self.error(format!(
+                            "{} = {value} is outside its range [{min}, {max}]",
+                            var.name
+                        ));
                     }
                     match Self::edit_config(&config, path, serde_json::json!(value)) {
                         Ok(c) => config = c,
-                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                        Err(e) => return self.error(format!("{}: {e}", var.name)),
                     }
                 }
                 _ => {
-                    return self.error(F, format!("{} is not a Real input or parameter", var.name));
+                    return self.error(format!("{} is not a Real input or parameter", var.name));
                 }
             }
         }
@@ -165,33 +169,32 @@ impl Slave for Instance {
     }
 
     fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
-        const F: &str = "fmi2SetInteger";
-        if let Some(s) = self.check_mode(F, SETTERS) {
+        if let Some(s) = self.check_mode(SETTERS) {
             return s;
         }
         let mut config = self.core.config.clone();
         for (&vr, &value) in vrs.iter().zip(values) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             match &var.access {
                 Access::IntegerParameter { path, min, max } => {
-                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                    if let Some(refused) = self.refuse_fixed_parameter(&var.name) {
                         return refused;
                     }
                     if !(*min <= value as i64 && value as i64 <= *max) {
-                        return self.error(
-                            F,
-                            format!("{} = {value} is outside its range [{min}, {max}]", var.name),
-                        );
+                        return self.error(format!(
+                            "{} = {value} is outside its range [{min}, {max}]",
+                            var.name
+                        ));
                     }
                     match Self::edit_config(&config, path, serde_json::json!(value)) {
                         Ok(c) => config = c,
-                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                        Err(e) => return self.error(format!("{}: {e}", var.name)),
                     }
                 }
                 Access::EnumParameter(e) => {
-                    if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+                    if let Some(refused) = self.refuse_fixed_parameter(&var.name) {
                         return refused;
                     }
                     let ok = match e {
@@ -202,21 +205,18 @@ impl Slave for Instance {
                     };
                     if ok.is_none() {
                         let n = e.items().len();
-                        return self.error(
-                            F,
-                            format!(
-                                "{} = {value} is not an item of {} (1..={n})",
-                                var.name,
-                                e.type_name()
-                            ),
-                        );
+                        return self.error(format!(
+                            "{} = {value} is not an item of {} (1..={n})",
+                            var.name,
+                            e.type_name()
+                        ));
                     }
                 }
                 _ => {
-                    return self.error(
-                        F,
-                        format!("{} is not an Integer or Enumeration parameter", var.name),
-                    );
+                    return self.error(format!(
+                        "{} is not an Integer or Enumeration parameter",
+                        var.name
+                    ));
                 }
             }
         }
@@ -225,19 +225,18 @@ impl Slave for Instance {
     }
 
     fn set_boolean(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
-        const F: &str = "fmi2SetBoolean";
-        if let Some(s) = self.check_mode(F, SETTERS) {
+        if let Some(s) = self.check_mode(SETTERS) {
             return s;
         }
         let mut config = self.core.config.clone();
         for (&vr, &value) in vrs.iter().zip(values) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             let Access::BooleanParameter(b) = &var.access else {
-                return self.error(F, format!("{} is not a Boolean parameter", var.name));
+                return self.error(format!("{} is not a Boolean parameter", var.name));
             };
-            if let Some(refused) = self.refuse_fixed_parameter(F, &var.name) {
+            if let Some(refused) = self.refuse_fixed_parameter(&var.name) {
                 return refused;
             }
             match b {
@@ -245,7 +244,7 @@ impl Slave for Instance {
                 BoolParameter::Key(path) => {
                     match Self::edit_config(&config, path, serde_json::json!(value != 0)) {
                         Ok(c) => config = c,
-                        Err(e) => return self.error(F, format!("{}: {e}", var.name)),
+                        Err(e) => return self.error(format!("{}: {e}", var.name)),
                     }
                 }
             }
@@ -255,15 +254,14 @@ impl Slave for Instance {
     }
 
     fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
-        const F: &str = "fmi2GetReal";
-        if let Some(s) = self.check_mode(F, GETTERS) {
+        if let Some(s) = self.check_mode(GETTERS) {
             return s;
         }
         let published = self.unit.as_ref().map(|u| *u.output()).unwrap_or_default();
         let mut json = None;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             *slot = match &var.access {
                 Access::RealInput(i) => self.core.inputs[*i],
@@ -273,22 +271,21 @@ impl Slave for Instance {
                         json.get_or_insert_with(|| variables::config_json(&self.core.config));
                     variables::lookup(json, path).as_f64().unwrap_or(f64::NAN)
                 }
-                _ => return self.error(F, format!("{} is not a Real variable", var.name)),
+                _ => return self.error(format!("{} is not a Real variable", var.name)),
             };
         }
         Status::Ok
     }
 
     fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
-        const F: &str = "fmi2GetInteger";
-        if let Some(s) = self.check_mode(F, GETTERS) {
+        if let Some(s) = self.check_mode(GETTERS) {
             return s;
         }
         let published = self.unit.as_ref().map(|u| *u.output()).unwrap_or_default();
         let mut json = None;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             *slot = match &var.access {
                 Access::IntegerOutput(get) => get(&published),
@@ -301,21 +298,20 @@ impl Slave for Instance {
                         json.get_or_insert_with(|| variables::config_json(&self.core.config));
                     variables::lookup(json, path).as_i64().unwrap_or(0) as i32
                 }
-                _ => return self.error(F, format!("{} is not an Integer variable", var.name)),
+                _ => return self.error(format!("{} is not an Integer variable", var.name)),
             };
         }
         Status::Ok
     }
 
     fn get_boolean(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
-        const F: &str = "fmi2GetBoolean";
-        if let Some(s) = self.check_mode(F, GETTERS) {
+        if let Some(s) = self.check_mode(GETTERS) {
             return s;
         }
         let json = variables::config_json(&self.core.config);
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let Some(var) = variables::by_vr(vr) else {
-                return self.error(F, format!("unknown value reference {vr}"));
+                return self.error(format!("unknown value reference {vr}"));
             };
             *slot = match &var.access {
                 Access::BooleanParameter(BoolParameter::PowerTracking) => {
@@ -324,47 +320,37 @@ impl Slave for Instance {
                 Access::BooleanParameter(BoolParameter::Key(path)) => {
                     variables::lookup(&json, path).as_bool().unwrap_or(false) as i32
                 }
-                _ => return self.error(F, format!("{} is not a Boolean variable", var.name)),
+                _ => return self.error(format!("{} is not a Boolean variable", var.name)),
             };
         }
         Status::Ok
     }
 
     fn do_step(&mut self, current: f64, h: f64) -> Status {
-        const F: &str = "fmi2DoStep";
-        if let Some(s) = self.check_mode(F, &[StepComplete]) {
+        if let Some(s) = self.check_mode(&[StepComplete]) {
             return s;
         }
         if !(h.is_finite() && h > 0.0) {
-            return self.error(
-                F,
-                format!("communicationStepSize {h} must be finite and > 0"),
-            );
+            return self.error(format!("communicationStepSize {h} must be finite and > 0"));
         }
         let t = self.core.time;
         if !current.is_finite() || (current - t).abs() > 1e-9 * t.abs().max(1.0) {
-            return self.error(
-                F,
-                format!("currentCommunicationPoint {current} does not match the FMU's time {t}"),
-            );
+            return self.error(format!(
+                "currentCommunicationPoint {current} does not match the FMU's time {t}"
+            ));
         }
         if !(current + h).is_finite() {
-            return self.error(
-                F,
-                format!(
-                    "a step of {h} s from t = {current} ends beyond the largest representable time"
-                ),
-            );
+            return self.error(format!(
+                "a step of {h} s from t = {current} ends beyond the largest representable time"
+            ));
         }
         let inputs = self.measurements();
         let Some(unit) = self.unit.as_mut() else {
-            return self.error(F, "no controller (internal state lost)");
+            return self.error("no controller (internal state lost)");
         };
         let mut next = unit.next_sample();
         if current > next + TOLERANCE {
-            return self.error(
-                F,
-                format!("t = {current} is past the controller's sample instant {next}, which no step reached"),
+            return self.error(format!("t = {current} is past the controller's sample instant {next}, which no step reached"),
             );
         }
         let mut message = None;
@@ -377,9 +363,7 @@ impl Slave for Instance {
         let end = current + h;
         if end > next + TOLERANCE {
             let (t_sample, ts) = (next, ts);
-            return self.error(
-                F,
-                format!(
+            return self.error(format!(
                     "the step [{current}, {end}] crosses the controller's sample instant {t_sample} (T_s = {ts} s): \
                      the communication step must divide the sample times (0.2 s and 1 s for the paper preset)"
                 ),
@@ -391,17 +375,15 @@ impl Slave for Instance {
         match message {
             Some(m) => {
                 if !self.warned_invalid {
-                    self.protocol
-                        .logger
-                        .log(Category::Warning, &format!("{F}: {m}"));
+                    self.log(Category::Warning, m);
                     self.warned_invalid = true;
                 } else {
-                    self.event(format!("{F}: {m}"));
+                    self.event(m);
                 }
             }
             None => {
                 if self.warned_invalid && self.unit.as_ref().is_some_and(|u| u.pending().valid) {
-                    self.event(format!("{F}: inputs valid from t = {current} s"));
+                    self.event(format!("inputs valid from t = {current} s"));
                     self.warned_invalid = false;
                 }
             }
@@ -449,13 +431,11 @@ impl Slave for Instance {
 }
 
 impl Instance {
-    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
-    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+    /// Parameters are `variability="fixed"`: settable only until initialization mode is left.
+    fn refuse_fixed_parameter(&mut self, name: &str) -> Option<Status> {
         (self.core.mode == StepComplete).then(|| {
-            self.error(
-                function,
-                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
-            )
+            let exit = self.call_name(Call::ExitInitializationMode);
+            self.error(format!("{name} is a fixed parameter: set it before {exit}"))
         })
     }
 

@@ -5,12 +5,12 @@
 //! | `variables.rs` | the interface table (value references, types, ranges, descriptions) and the GUID |
 //! | `model_description.rs` | `modelDescription.xml`, generated from the table |
 //! | `documentation.rs` | `documentation/index.html`, generated from the table |
-//! | `instance.rs` | the controller's side of each call (a `fmi2_slave::slave::Slave`) and the sample timing |
-//! | `exports.rs` | the `extern "C"` functions: `fmi2_slave::export_fmi2!` over the instance |
+//! | `instance.rs` | the controller's side of each call (a `fmi_slave::slave::Slave`) and the sample timing |
+//! | `exports.rs` | the `extern "C"` functions: `fmi_slave::export_fmi2!` over the instance |
 //! | `snapshot.rs` | the serialized FMU state (versioned bytes) |
 //!
 //! The protocol (the state machine, the C ABI with its pointer checks and panic barrier, the
-//! model description's XML, the GUID, the logger) lives once in the shared `fmi2-slave` crate,
+//! model description's XML, the GUID, the logger) lives once in the shared `fmi-slave` crate,
 //! used by both FMUs.
 
 pub mod documentation;

@@ -4,7 +4,9 @@
 
 use orchestrator::runner::digital::DigitalConfig;
 
-use fmi2_slave::model_description::{self, Dependencies, Description, Element, Output, real};
+use fmi_slave::model_description::{
+    self, Dependencies, Description, Element, EnumerationType, Kind, Output, real,
+};
 
 use super::variables::{
     Access, BoolParameter, EnumParameter, VARIABLES, Variable, config_json, guid, lookup,
@@ -13,7 +15,7 @@ use super::variables::{
 pub const MODEL_NAME: &str = "HessController";
 pub const MODEL_IDENTIFIER: &str = "HessController";
 
-/// Log categories understood by `fmi2SetDebugLogging`.
+/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     (
         "logEvents",
@@ -47,7 +49,8 @@ const DESCRIPTION: &str = "HESS controller: SIC supervisor over MPC+ 0.5 Hz / MP
 Samples at its own sample times (0.2 s, 1 s); the measurements at sample k decide the command output over [t(k+1), t(k+2)) (one-sample delay); \
 any communication step dividing the sample times gives the same result. Zero command until the inputs are valid.";
 
-pub fn model_description_xml() -> String {
+/// The model description of both standards (`.fmi2_xml()`, `.fmi3_xml()`).
+pub fn description() -> Description<'static> {
     let defaults = config_json(&DigitalConfig::default());
     let cfg = DigitalConfig::default();
     Description {
@@ -60,6 +63,13 @@ pub fn model_description_xml() -> String {
         guid: guid(),
         units: UNITS,
         log_categories: LOG_CATEGORIES,
+        enumerations: [EnumParameter::Arm, EnumParameter::DemandSource]
+            .into_iter()
+            .map(|e| EnumerationType {
+                name: e.type_name(),
+                items: e.items(),
+            })
+            .collect(),
         default_experiment: ("0", "3267", "0.2"),
         variables: VARIABLES
             .iter()
@@ -77,7 +87,14 @@ pub fn model_description_xml() -> String {
             })
             .collect(),
     }
-    .xml()
+}
+
+pub fn model_description_xml() -> String {
+    description().fmi2_xml()
+}
+
+pub fn fmi3_model_description_xml() -> String {
+    description().fmi3_xml()
 }
 
 /// A variable's entry; parameters start at the default configuration's values.
@@ -92,22 +109,22 @@ fn variable(
             "input",
             "continuous",
             None,
-            Element::new("Real").unit(v.unit).attr("start", 0),
+            Element::new(Kind::Real).unit(v.unit).attr("start", 0),
         ),
         Access::RealOutput(_) => (
             "output",
             "discrete",
             Some("calculated"),
-            Element::new("Real").unit(v.unit),
+            Element::new(Kind::Real).unit(v.unit),
         ),
         Access::IntegerOutput(_) => (
             "output",
             "discrete",
             Some("calculated"),
-            Element::new("Integer"),
+            Element::new(Kind::Integer),
         ),
         Access::RealParameter { path, min, max } => parameter(
-            Element::new("Real")
+            Element::new(Kind::Real)
                 .bound("min", *min)
                 .bound("max", *max)
                 .attr(
@@ -116,7 +133,7 @@ fn variable(
                 ),
         ),
         Access::IntegerParameter { path, min, max } => parameter(
-            Element::new("Integer")
+            Element::new(Kind::Integer)
                 .attr("min", min)
                 .attr("max", max)
                 .attr("start", lookup(defaults, path).as_i64().unwrap_or(0)),
@@ -126,17 +143,17 @@ fn variable(
                 BoolParameter::PowerTracking => cfg.power_tracking,
                 BoolParameter::Key(path) => lookup(defaults, path).as_bool().unwrap_or(false),
             };
-            parameter(Element::new("Boolean").attr("start", start))
+            parameter(Element::new(Kind::Boolean).attr("start", start))
         }
-        // A choice is an Integer code, not an Enumeration: every FMI 2.0 master can set an
-        // Integer (libcosim ignores Enumeration variables); the codes are in the description.
+        // A choice: an Integer code in FMI 2.0 (its values in the description), an
+        // Enumeration in FMI 3.0.
         Access::EnumParameter(e) => {
             let start = match e {
                 EnumParameter::Arm => cfg.arm as i32,
                 EnumParameter::DemandSource => cfg.demand_source as i32,
             };
             parameter(
-                Element::new("Integer")
+                Element::new(Kind::Enumeration(e.type_name()))
                     .attr("min", 1)
                     .attr("max", e.items().len())
                     .attr("start", start),
@@ -146,14 +163,11 @@ fn variable(
     model_description::Variable {
         name: v.name.clone(),
         value_reference: v.vr,
-        description: match &v.access {
-            Access::EnumParameter(e) => format!("{}; {}", v.description, e.codes()),
-            _ => v.description.clone(),
-        },
+        description: v.description.clone(),
         causality,
         variability,
         initial,
-        element: element.close(),
+        element,
     }
 }
 
@@ -162,6 +176,6 @@ mod tests {
     #[test]
     fn log_categories_are_the_loggers() {
         let names: Vec<&str> = super::LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
-        assert_eq!(names, fmi2_slave::logger::CATEGORY_NAMES);
+        assert_eq!(names, fmi_slave::logger::CATEGORY_NAMES);
     }
 }

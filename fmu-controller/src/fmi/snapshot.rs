@@ -15,7 +15,7 @@ const HEADER: usize = 8 + 4 + 38 + 8;
 /// by their windows).
 const MAX_PAYLOAD: usize = 16 << 20;
 
-impl fmi2_slave::slave::Serialized for Core {
+impl fmi_slave::slave::Serialized for Core {
     fn encode(&self) -> Vec<u8> {
         encode(self)
     }

@@ -67,17 +67,6 @@ impl EnumParameter {
         }
     }
 
-    /// "Integer code: 1 = sic, 2 = baseline, …": what the FMI 2.0 variable's values mean.
-    pub fn codes(self) -> String {
-        let items: Vec<String> = self
-            .items()
-            .iter()
-            .enumerate()
-            .map(|(i, (name, _))| format!("{} = {name}", i + 1))
-            .collect();
-        format!("Integer code: {}", items.join(", "))
-    }
-
     /// `(name, description)` of the items 1..=n.
     pub fn items(self) -> Vec<(&'static str, &'static str)> {
         match self {
@@ -395,7 +384,7 @@ pub fn guid() -> &'static str {
             };
             text.push_str(&format!("{}|{}|{}|{}\n", v.name, v.vr, v.unit, kind));
         }
-        fmi2_slave::guid::of_interface(&text)
+        fmi_slave::guid::of_interface(&text)
     });
     std::str::from_utf8(bytes).expect("ASCII")
 }

@@ -1,15 +1,16 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Plant`], in plain Rust
-//! types, as a [`Slave`]: the C ABI of `fmi2-slave` converts pointers and calls these methods;
+//! types, as a [`Slave`]: the C ABI of `fmi-slave` converts pointers and calls these methods;
 //! nothing here touches a raw pointer.
 
 use crate::physics::{Plant, PlantParams};
 
 use super::variables::{self, Access, N_INPUTS, ValueReference};
-use fmi2_slave::logger::Category;
-use fmi2_slave::slave::{Protocol, Slave};
+use fmi_slave::logger::Category;
+use fmi_slave::protocol::Call;
+use fmi_slave::slave::{Protocol, Slave};
 
 use State::*;
-pub use fmi2_slave::protocol::{GETTERS, SETTERS, State, Status};
+pub use fmi_slave::protocol::{GETTERS, SETTERS, State, Status};
 
 /// Everything an FMU state (`fmi2GetFMUstate`) captures.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,8 +96,7 @@ impl Slave for Instance {
     /// `fmi2SetReal`: all values are checked before any is applied, so a refused call changes
     /// nothing.
     fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
-        const F: &str = "fmi2SetReal";
-        if let Some(s) = self.check_mode(F, SETTERS) {
+        if let Some(s) = self.check_mode(SETTERS) {
             return s;
         }
         let mut params = *self.core.plant.params();
@@ -104,24 +104,24 @@ impl Slave for Instance {
         let mut params_changed = false;
         for (&vr, &value) in vrs.iter().zip(values) {
             let Some(var) = variables::real(vr) else {
-                return self.error(F, format!("unknown Real value reference {vr}"));
+                return self.error(format!("unknown Real value reference {vr}"));
             };
             if !value.is_finite() {
-                return self.error(F, format!("{} = {value} is not finite", var.name));
+                return self.error(format!("{} = {value} is not finite", var.name));
             }
             match var.access {
                 Access::RealInput(i) => inputs[i] = value,
                 Access::RealParameter { set, .. } => {
-                    if let Some(refused) = self.refuse_fixed_parameter(F, var.name) {
+                    if let Some(refused) = self.refuse_fixed_parameter(var.name) {
                         return refused;
                     }
                     set(&mut params, value);
                     params_changed = true;
                 }
-                _ => return self.error(F, format!("{} is an output and cannot be set", var.name)),
+                _ => return self.error(format!("{} is an output and cannot be set", var.name)),
             }
         }
-        if params_changed && let Err(status) = self.apply_params(F, params) {
+        if params_changed && let Err(status) = self.apply_params(params) {
             return status;
         }
         self.core.inputs = inputs;
@@ -129,25 +129,24 @@ impl Slave for Instance {
     }
 
     fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
-        const F: &str = "fmi2SetInteger";
-        if let Some(s) = self.check_mode(F, SETTERS) {
+        if let Some(s) = self.check_mode(SETTERS) {
             return s;
         }
         let mut params = *self.core.plant.params();
         for (&vr, &value) in vrs.iter().zip(values) {
             let Some(var) = variables::integer(vr) else {
-                return self.error(F, format!("unknown Integer value reference {vr}"));
+                return self.error(format!("unknown Integer value reference {vr}"));
             };
             let Access::IntegerParameter { set, .. } = var.access else {
                 unreachable!("integer() returns integer parameters")
             };
-            if let Some(refused) = self.refuse_fixed_parameter(F, var.name) {
+            if let Some(refused) = self.refuse_fixed_parameter(var.name) {
                 return refused;
             }
             set(&mut params, value);
         }
         if !vrs.is_empty()
-            && let Err(status) = self.apply_params(F, params)
+            && let Err(status) = self.apply_params(params)
         {
             return status;
         }
@@ -155,15 +154,14 @@ impl Slave for Instance {
     }
 
     fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
-        const F: &str = "fmi2GetReal";
-        if let Some(s) = self.check_mode(F, GETTERS) {
+        if let Some(s) = self.check_mode(GETTERS) {
             return s;
         }
         let [i_b, i_sc] = self.core.inputs;
         let outputs = self.core.plant.outputs(i_b, i_sc);
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let Some(var) = variables::real(vr) else {
-                return self.error(F, format!("unknown Real value reference {vr}"));
+                return self.error(format!("unknown Real value reference {vr}"));
             };
             *slot = match var.access {
                 Access::RealInput(i) => self.core.inputs[i],
@@ -176,45 +174,36 @@ impl Slave for Instance {
     }
 
     fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
-        const F: &str = "fmi2GetInteger";
-        if let Some(s) = self.check_mode(F, GETTERS) {
+        if let Some(s) = self.check_mode(GETTERS) {
             return s;
         }
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             match variables::integer(vr).map(|v| v.access) {
                 Some(Access::IntegerParameter { get, .. }) => *slot = get(self.core.plant.params()),
-                _ => return self.error(F, format!("unknown Integer value reference {vr}")),
+                _ => return self.error(format!("unknown Integer value reference {vr}")),
             }
         }
         Status::Ok
     }
 
     fn do_step(&mut self, current: f64, h: f64) -> Status {
-        const F: &str = "fmi2DoStep";
-        if let Some(s) = self.check_mode(F, &[StepComplete]) {
+        if let Some(s) = self.check_mode(&[StepComplete]) {
             return s;
         }
         if !(h.is_finite() && h > 0.0) {
-            return self.error(
-                F,
-                format!("communicationStepSize {h} must be finite and > 0"),
-            );
+            return self.error(format!("communicationStepSize {h} must be finite and > 0"));
         }
         let t = self.core.plant.time();
         if !current.is_finite() || (current - t).abs() > 1e-9 * t.abs().max(1.0) {
-            return self.error(
-                F,
-                format!("currentCommunicationPoint {current} does not match the FMU's time {t}"),
-            );
+            return self.error(format!(
+                "currentCommunicationPoint {current} does not match the FMU's time {t}"
+            ));
         }
         if !(current + h).is_finite() {
             // Otherwise the clock would become inf: NaN outputs (drift uses t) and no next step.
-            return self.error(
-                F,
-                format!(
-                    "a step of {h} s from t = {current} ends beyond the largest representable time"
-                ),
-            );
+            return self.error(format!(
+                "a step of {h} s from t = {current} ends beyond the largest representable time"
+            ));
         }
         let [i_b, i_sc] = self.core.inputs;
         match self.core.plant.step(i_b, i_sc, h) {
@@ -227,9 +216,9 @@ impl Slave for Instance {
             Err(e) => {
                 self.core.mode = StepFailed;
                 self.core.wants_to_terminate = true;
-                self.protocol.logger.log(
+                self.log(
                     Category::Discard,
-                    &format!("{F}: step from t = {current} by {h} s refused: {e}"),
+                    format!("step from t = {current} by {h} s refused: {e}"),
                 );
                 Status::Discard
             }
@@ -238,27 +227,25 @@ impl Slave for Instance {
 }
 
 impl Instance {
-    /// Parameters are `variability="fixed"`: settable only until fmi2ExitInitializationMode.
-    fn refuse_fixed_parameter(&mut self, function: &str, name: &str) -> Option<Status> {
+    /// Parameters are `variability="fixed"`: settable only until initialization mode is left.
+    fn refuse_fixed_parameter(&mut self, name: &str) -> Option<Status> {
         (self.core.mode == StepComplete).then(|| {
-            self.error(
-                function,
-                format!("{name} is a fixed parameter: set it before fmi2ExitInitializationMode"),
-            )
+            let exit = self.call_name(Call::ExitInitializationMode);
+            self.error(format!("{name} is a fixed parameter: set it before {exit}"))
         })
     }
 
     /// Rebuild the plant from new parameters (before the first step, so nothing is lost).
-    fn apply_params(&mut self, function: &str, params: PlantParams) -> Result<(), Status> {
+    fn apply_params(&mut self, params: PlantParams) -> Result<(), Status> {
         if let Some(message) = variables::out_of_range(&params) {
-            return Err(self.error(function, message));
+            return Err(self.error(message));
         }
         match Plant::new(params, self.core.start_time) {
             Ok(plant) => {
                 self.core.plant = plant;
                 Ok(())
             }
-            Err(e) => Err(self.error(function, e)),
+            Err(e) => Err(self.error(e)),
         }
     }
 }

@@ -1,14 +1,14 @@
 //! Writes `modelDescription.xml` from the variable table (the committed copy in
 //! `modelDescription/` is checked against this in a test, so the two cannot drift).
 
-use fmi2_slave::model_description::{self, Dependencies, Description, Element, Output, real};
+use fmi_slave::model_description::{self, Dependencies, Description, Element, Kind, Output, real};
 
 use super::variables::{Access, VARIABLES, Variable, guid};
 use crate::physics::PlantParams;
 
 pub const MODEL_NAME: &str = "HessPlant";
 pub const MODEL_IDENTIFIER: &str = "HessPlant";
-/// Log categories understood by `fmi2SetDebugLogging`.
+/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     (
         "logEvents",
@@ -44,7 +44,8 @@ const UNITS: &[(&str, &str)] = &[
     ("s", r#"<BaseUnit s="1"/>"#),
 ];
 
-pub fn model_description_xml() -> String {
+/// The model description of both standards (`.fmi2_xml()`, `.fmi3_xml()`).
+pub fn description() -> Description<'static> {
     let defaults = PlantParams::default();
     Description {
         model_name: MODEL_NAME,
@@ -56,11 +57,19 @@ pub fn model_description_xml() -> String {
         guid: guid(),
         units: UNITS,
         log_categories: LOG_CATEGORIES,
+        enumerations: Vec::new(),
         default_experiment: ("0", "1089", "1"),
         variables: VARIABLES.iter().map(|v| variable(v, &defaults)).collect(),
         outputs: outputs(),
     }
-    .xml()
+}
+
+pub fn model_description_xml() -> String {
+    description().fmi2_xml()
+}
+
+pub fn fmi3_model_description_xml() -> String {
+    description().fmi3_xml()
 }
 
 fn variable(v: &Variable, defaults: &PlantParams) -> model_description::Variable {
@@ -69,19 +78,19 @@ fn variable(v: &Variable, defaults: &PlantParams) -> model_description::Variable
             "input",
             "continuous",
             None,
-            Element::new("Real").unit(v.unit).attr("start", 0),
+            Element::new(Kind::Real).unit(v.unit).attr("start", 0),
         ),
         Access::RealOutput { .. } => (
             "output",
             "continuous",
             Some("calculated"),
-            Element::new("Real").unit(v.unit),
+            Element::new(Kind::Real).unit(v.unit),
         ),
         Access::RealParameter { get, min, max, .. } => (
             "parameter",
             "fixed",
             Some("exact"),
-            Element::new("Real")
+            Element::new(Kind::Real)
                 .unit(v.unit)
                 .bound("min", min)
                 .bound("max", max)
@@ -91,7 +100,7 @@ fn variable(v: &Variable, defaults: &PlantParams) -> model_description::Variable
             "parameter",
             "fixed",
             Some("exact"),
-            Element::new("Integer").attr("start", get(defaults)),
+            Element::new(Kind::Integer).attr("start", get(defaults)),
         ),
     };
     model_description::Variable {
@@ -101,7 +110,7 @@ fn variable(v: &Variable, defaults: &PlantParams) -> model_description::Variable
         causality,
         variability,
         initial,
-        element: element.close(),
+        element,
     }
 }
 
@@ -133,6 +142,6 @@ mod tests {
     #[test]
     fn log_categories_are_the_loggers() {
         let names: Vec<&str> = super::LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
-        assert_eq!(names, fmi2_slave::logger::CATEGORY_NAMES);
+        assert_eq!(names, fmi_slave::logger::CATEGORY_NAMES);
     }
 }

@@ -18,7 +18,7 @@ use super::variables::guid;
 const MAGIC: &[u8; 8] = b"HESSFMU\0";
 const VERSION: u32 = 1;
 
-impl fmi2_slave::slave::Serialized for Core {
+impl fmi_slave::slave::Serialized for Core {
     fn encode(&self) -> Vec<u8> {
         encode(self)
     }

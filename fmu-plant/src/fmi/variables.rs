@@ -516,7 +516,7 @@ pub fn guid() -> &'static str {
             };
             text.push_str(&format!("{}|{}|{}|{}\n", v.name, v.vr, v.unit, kind));
         }
-        fmi2_slave::guid::of_interface(&text)
+        fmi_slave::guid::of_interface(&text)
     });
     std::str::from_utf8(bytes).expect("ASCII")
 }

@@ -49,26 +49,7 @@ fn committed_path() -> PathBuf {
 }
 
 pub fn model_description(check: bool) -> Result<(), String> {
-    let path = committed_path();
-    let fresh = describe("model-description")?;
-    if check {
-        let committed =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        if committed != fresh {
-            return Err(format!(
-                "{} is stale: run `cargo xtask model-description`",
-                path.display()
-            ));
-        }
-        println!("{} is up to date", path.display());
-    } else {
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        }
-        std::fs::write(&path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
-        println!("wrote {}", path.display());
-    }
-    Ok(())
+    crate::write_or_check(&committed_path(), &describe("model-description")?, check)
 }
 
 pub fn write_zip(out: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {

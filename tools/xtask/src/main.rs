@@ -12,14 +12,15 @@
 //!   distributions).
 //! - the controller FMU: see `controller.rs` (`package-controller-fmu`; `model-description`
 //!   covers both FMUs); the system of both: `ssp.rs` (`package-ssp`).
+//! - the FMI 3.0 twins of both FMUs: see `fmi3.rs` (`package-fmi3`, after the FMI 2.0 ones).
 //! - `windows-importer`: a Windows build of `hess` (`hess.exe`, see `platforms.rs`), which the
 //!   tests run under Wine against the win64 binaries.
 
 mod controller;
+mod fmi3;
 mod platforms;
 mod ssp;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -83,21 +84,29 @@ pub(crate) fn target_dir() -> PathBuf {
 fn model_description(check: bool) -> Result<(), String> {
     for fmu in FMUS {
         let path = root().join(fmu.committed_model_description);
-        let fresh = (fmu.model_description)();
-        if check {
-            let committed =
-                std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-            if committed != fresh {
-                return Err(format!(
-                    "{} is stale: run `cargo xtask model-description`",
-                    path.display()
-                ));
-            }
-            println!("{} is up to date", path.display());
-        } else {
-            std::fs::write(&path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
-            println!("wrote {}", path.display());
+        write_or_check(&path, &(fmu.model_description)(), check)?;
+    }
+    Ok(())
+}
+
+/// Write a committed, generated file, or (`check`) fail if the committed one differs.
+pub(crate) fn write_or_check(path: &Path, fresh: &str, check: bool) -> Result<(), String> {
+    if check {
+        let committed =
+            std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        if committed != fresh {
+            return Err(format!(
+                "{} is stale: run `cargo xtask model-description`",
+                path.display()
+            ));
         }
+        println!("{} is up to date", path.display());
+    } else {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        std::fs::write(path, fresh).map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -385,22 +394,6 @@ fn strip(built: &Path, debug: &Path, scratch: &Path) -> Result<Vec<u8>, String> 
     Ok(bytes)
 }
 
-fn write_fmu(out: &Path, entries: Vec<(String, Vec<u8>)>) -> Result<(), String> {
-    let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
-        .last_modified_time(zip::DateTime::default());
-    for (name, bytes) in entries {
-        zip.start_file(name.as_str(), options)
-            .map_err(|e| format!("zip {name}: {e}"))?;
-        zip.write_all(&bytes)
-            .map_err(|e| format!("zip {name}: {e}"))?;
-    }
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(())
-}
-
 /// Packages every FMU of [`FMUS`]: into `out_dir`, or to `out` (only with a single FMU).
 /// The plant FMU, portable, at `out` (for the SSP package).
 pub(crate) fn package_plant_fmu(out: &Path) -> Result<(), String> {
@@ -470,7 +463,7 @@ fn package_fmus(
             "documentation/index.html".into(),
             (fmu.documentation)(&platform_html(build_kind, platforms)).into_bytes(),
         ));
-        write_fmu(&path, entries)?;
+        controller::write_zip(&path, &entries)?;
         let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         let folders: Vec<_> = platforms.iter().map(|p| p.folder()).collect();
         println!(
@@ -520,14 +513,18 @@ fn main() -> ExitCode {
     let usage = "usage: cargo xtask model-description [--check] | \
                  package-fmu [--native] [--platforms LIST] [--out-dir DIR | --out PATH] | \
                  package-controller-fmu [--platforms LIST] [--out PATH] | \
-                 package-ssp [--out PATH] | windows-importer \
+                 package-ssp [--out PATH] | package-fmi3 [--from-dir DIR] [--out-dir DIR] | \
+                 windows-importer \
                  (LIST: comma-separated of linux64, win64, darwin64; default all)";
     let result = match args.first().map(String::as_str) {
         Some("model-description") => {
             let check = args.iter().any(|a| a == "--check");
-            model_description(check).and_then(|()| controller::model_description(check))
+            model_description(check)
+                .and_then(|()| controller::model_description(check))
+                .and_then(|()| fmi3::model_descriptions(check))
         }
         Some("package-controller-fmu") => controller::run(&args),
+        Some("package-fmi3") => fmi3::run(&args),
         Some("package-ssp") => ssp::package_ssp(&out_arg(&args, "target/fmu/HessSystem.ssp")),
         Some("windows-importer") => platforms::windows_importer().map(|exe| {
             println!("built {}", exe.display());

@@ -1,6 +1,7 @@
-//! Logging through the importer's `fmi2CallbackLogger`, with the categories of
-//! `fmi2SetDebugLogging`. The logger is variadic in C; we always call it with the format `"%s"`
-//! and the message as the one argument, so no `%` in a message is ever interpreted.
+//! Logging through the importer's callback (`fmi2CallbackLogger` or `fmi3LogMessageCallback`),
+//! with the categories of `fmi2SetDebugLogging`/`fmi3SetDebugLogging`. The FMI 2.0 logger is
+//! variadic in C; we always call it with the format `"%s"` and the message as the one argument,
+//! so no `%` in a message is ever interpreted. The FMI 3.0 one takes the message as it is.
 
 use std::ffi::CString;
 
@@ -32,6 +33,8 @@ impl Category {
         CATEGORY_NAMES[self as usize]
     }
 
+    /// The status a message of this category is logged with; `fmi2Status` and `fmi3Status`
+    /// number OK, Warning, Discard, Error and Fatal alike (0 to 4).
     fn status(self) -> fmi2Status {
         match self {
             Category::Events => fmi2Status_fmi2OK,
@@ -50,8 +53,15 @@ const ALWAYS: u32 = (1 << Category::Warning as u32)
     | (1 << Category::Error as u32)
     | (1 << Category::Fatal as u32);
 
+/// The importer's callback, by standard.
+#[derive(Clone, Copy)]
+pub enum Callback {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(fmi3_sys::fmi3LogMessageCallback),
+}
+
 pub struct Logger {
-    callback: fmi2CallbackLogger,
+    callback: Callback,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     enabled: u32,
@@ -59,7 +69,7 @@ pub struct Logger {
 
 impl Logger {
     pub fn new(
-        callback: fmi2CallbackLogger,
+        callback: Callback,
         environment: fmi2ComponentEnvironment,
         instance_name: CString,
         logging_on: bool,
@@ -100,22 +110,32 @@ impl Logger {
         if (self.enabled | ALWAYS) & bit == 0 {
             return;
         }
-        let Some(callback) = self.callback else {
-            return;
-        };
         let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
         let category_name = CString::new(category.name()).unwrap_or_default();
-        // SAFETY: the importer gave us this callback at fmi2Instantiate; all strings are valid
-        // NUL-terminated C strings that outlive the call; the format consumes exactly one `%s`.
-        unsafe {
-            callback(
-                self.environment,
-                self.instance_name.as_ptr(),
-                category.status(),
-                category_name.as_ptr(),
-                c"%s".as_ptr(),
-                message.as_ptr(),
-            );
+        match self.callback {
+            // SAFETY: the importer gave us this callback at fmi2Instantiate; all strings are
+            // valid NUL-terminated C strings that outlive the call; the format consumes exactly
+            // one `%s`.
+            Callback::Fmi2(Some(callback)) => unsafe {
+                callback(
+                    self.environment,
+                    self.instance_name.as_ptr(),
+                    category.status(),
+                    category_name.as_ptr(),
+                    c"%s".as_ptr(),
+                    message.as_ptr(),
+                );
+            },
+            // SAFETY: given at fmi3InstantiateCoSimulation; the strings outlive the call.
+            Callback::Fmi3(Some(callback)) => unsafe {
+                callback(
+                    self.environment,
+                    category.status(),
+                    category_name.as_ptr(),
+                    message.as_ptr(),
+                );
+            },
+            Callback::Fmi2(None) | Callback::Fmi3(None) => {}
         }
     }
 }

@@ -1,14 +1,10 @@
 //! Helpers of the exported C functions: the registry of live instances (so a NULL, freed or
-//! foreign component pointer is refused instead of dereferenced), FMI arrays and strings as Rust
-//! slices and strings, and [`Status`] as `fmi2Status`.
+//! foreign instance pointer is refused instead of dereferenced), FMI arrays and strings as Rust
+//! slices and strings.
 
 use std::collections::HashSet;
-use std::ffi::CStr;
+use std::ffi::{CStr, c_char};
 use std::sync::{LazyLock, Mutex, MutexGuard};
-
-use fmi2_sys::*;
-
-use crate::protocol::Status;
 
 static INSTANCES: LazyLock<Mutex<HashSet<usize>>> = LazyLock::new(|| Mutex::new(HashSet::new()));
 
@@ -17,14 +13,6 @@ pub fn registry() -> MutexGuard<'static, HashSet<usize>> {
     INSTANCES
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-pub fn to_c(s: Status) -> fmi2Status {
-    match s {
-        Status::Ok => fmi2Status_fmi2OK,
-        Status::Discard => fmi2Status_fmi2Discard,
-        Status::Error => fmi2Status_fmi2Error,
-    }
 }
 
 /// A slice from an FMI array argument; `None` when a non-empty array is NULL.
@@ -57,15 +45,15 @@ pub unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> Option<&'a mut [T]> {
     }
 }
 
-/// An `fmi2String` as a Rust string (lossy UTF-8); `None` for NULL.
+/// An `fmi2String`/`fmi3String` as a Rust string (lossy UTF-8); `None` for NULL.
 ///
 /// # Safety
 /// A non-NULL `s` must be a NUL-terminated C string.
-pub unsafe fn c_str(s: fmi2String) -> Option<String> {
+pub unsafe fn c_str(s: *const c_char) -> Option<String> {
     if s.is_null() {
         None
     } else {
-        // SAFETY: a non-NULL fmi2String is a NUL-terminated C string by the standard.
+        // SAFETY: a non-NULL FMI string is a NUL-terminated C string by the standard.
         Some(unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
     }
 }

@@ -6,7 +6,7 @@ use std::collections::HashSet;
 use std::marker::PhantomData;
 
 use crate::logger::{Category, Logger};
-use crate::protocol::{GETTERS, RESET_OR_FREE, SETTERS, State, Status};
+use crate::protocol::{Call, GETTERS, RESET_OR_FREE, SETTERS, Standard, State, Status};
 
 /// One instance of a model behind the FMI 2.0 CS calls, in plain Rust types. The provided
 /// methods are the protocol's (logging an error enters `Error`, a call in a state that does
@@ -15,8 +15,14 @@ pub trait Slave: Sized {
     /// Everything an FMU state (`fmi2GetFMUstate`) captures, and its bytes.
     type Snapshot: Clone + Serialized;
 
-    /// The GUID of the model description `fmi2Instantiate` must be given.
+    /// The GUID of the model description `fmi2Instantiate` must be given (FMI 3.0: the
+    /// `instantiationToken`).
     fn guid() -> &'static str;
+    /// Whether `vr` is an Integer code that FMI 3.0 declares as an `Enumeration` (accessed with
+    /// `fmi3GetInt64`/`fmi3SetInt64`); by default the model has none.
+    fn is_enumeration(_vr: u32) -> bool {
+        false
+    }
     /// A new instance in `Instantiated` with default parameters, logging through `protocol`.
     fn new(protocol: Protocol<Self::Snapshot>) -> Self;
     fn protocol(&self) -> &Protocol<Self::Snapshot>;
@@ -40,10 +46,10 @@ pub trait Slave: Sized {
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status;
     /// `fmi2GetBoolean` (values as `fmi2Boolean`); by default the model has no Boolean variables.
     fn get_boolean(&mut self, vrs: &[u32], _out: &mut [i32]) -> Status {
-        self.no_variables_of("fmi2GetBoolean", GETTERS, vrs, "Boolean")
+        self.no_variables_of(GETTERS, vrs, "Boolean")
     }
     fn set_boolean(&mut self, vrs: &[u32], _values: &[i32]) -> Status {
-        self.no_variables_of("fmi2SetBoolean", SETTERS, vrs, "Boolean")
+        self.no_variables_of(SETTERS, vrs, "Boolean")
     }
     /// `fmi2DoStep` from `current` by `h`.
     fn do_step(&mut self, current: f64, h: f64) -> Status;
@@ -56,138 +62,137 @@ pub trait Slave: Sized {
     /// `fmi2SetFMUstate`: refused (nothing changes) when the state does not fit.
     fn restore(&mut self, snapshot: &Self::Snapshot) -> Result<(), String>;
 
+    /// `fmi2SetupExperiment`, or the start time of `fmi3EnterInitializationMode`.
     fn setup_experiment(&mut self, start_time: f64) -> Status {
-        const F: &str = "fmi2SetupExperiment";
-        if let Some(s) = self.check_mode(F, &[State::Instantiated]) {
+        if let Some(s) = self.check_mode(&[State::Instantiated]) {
             return s;
         }
         if !start_time.is_finite() {
-            return self.error(F, format!("startTime {start_time} is not finite"));
+            return self.error(format!("startTime {start_time} is not finite"));
         }
         match self.start_at(start_time) {
             Ok(()) => {
-                self.event(format!("{F}: startTime = {start_time}"));
+                self.event(format!("startTime = {start_time}"));
                 Status::Ok
             }
-            Err(e) => self.error(F, e),
+            Err(e) => self.error(e),
         }
     }
 
     fn enter_initialization_mode(&mut self) -> Status {
-        self.transition(
-            "fmi2EnterInitializationMode",
-            &[State::Instantiated],
-            State::InitializationMode,
-        )
+        self.transition(&[State::Instantiated], State::InitializationMode)
     }
 
     fn exit_initialization_mode(&mut self) -> Status {
-        const F: &str = "fmi2ExitInitializationMode";
-        if let Some(s) = self.check_mode(F, &[State::InitializationMode]) {
+        if let Some(s) = self.check_mode(&[State::InitializationMode]) {
             return s;
         }
         match self.initialize() {
             Ok(what) => {
                 self.set_mode(State::StepComplete);
-                self.event(if what.is_empty() {
-                    F.to_string()
-                } else {
-                    format!("{F}: {what}")
-                });
+                self.event(what);
                 Status::Ok
             }
-            Err(e) => self.error(F, e),
+            Err(e) => self.error(e),
         }
     }
 
     fn terminate(&mut self) -> Status {
-        self.transition(
-            "fmi2Terminate",
-            &[State::StepComplete, State::StepFailed],
-            State::Terminated,
-        )
+        self.transition(&[State::StepComplete, State::StepFailed], State::Terminated)
     }
 
     fn reset(&mut self) -> Status {
-        if let Some(s) = self.check_mode("fmi2Reset", RESET_OR_FREE) {
+        if let Some(s) = self.check_mode(RESET_OR_FREE) {
             return s;
         }
         self.reset_to_defaults();
-        self.event("fmi2Reset: back to Instantiated with default parameters");
+        self.event("back to Instantiated with default parameters");
         Status::Ok
     }
 
     /// A call that only moves the state machine from one of `from` to `to`.
-    fn transition(&mut self, function: &str, from: &[State], to: State) -> Status {
-        if let Some(s) = self.check_mode(function, from) {
+    fn transition(&mut self, from: &[State], to: State) -> Status {
+        if let Some(s) = self.check_mode(from) {
             return s;
         }
         self.set_mode(to);
-        self.event(function);
+        self.event("");
         Status::Ok
     }
 
-    /// Fail (and enter `Error`, as an `fmi2Error` return means) with a log line.
-    fn error(&mut self, function: &str, message: impl std::fmt::Display) -> Status {
-        self.protocol()
-            .logger
-            .log(Category::Error, &format!("{function}: {message}"));
+    /// Fail (and enter `Error`, as an `fmi2Error`/`fmi3Error` return means) with a log line
+    /// that names the function being called.
+    fn error(&mut self, message: impl std::fmt::Display) -> Status {
+        self.log(Category::Error, message);
         if self.mode() != State::Fatal {
             self.set_mode(State::Error);
         }
         Status::Error
     }
 
+    /// A log line `"<function>: <message>"` (just the function for an empty message).
+    fn log(&self, category: Category, message: impl std::fmt::Display) {
+        let function = self.protocol().function;
+        let message = message.to_string();
+        let line = if message.is_empty() {
+            function.to_string()
+        } else {
+            format!("{function}: {message}")
+        };
+        self.protocol().logger.log(category, &line);
+    }
+
     fn event(&self, message: impl std::fmt::Display) {
-        self.protocol()
-            .logger
-            .log(Category::Events, &message.to_string());
+        self.log(Category::Events, message);
+    }
+
+    /// The name, in this instance's standard, of another call that a message refers to.
+    fn call_name(&self, call: Call) -> &'static str {
+        call.name(self.protocol().standard)
     }
 
     /// Check the call sequence; an illegal call logs and returns `Some(Error)`.
-    fn check_mode(&mut self, function: &str, allowed: &[State]) -> Option<Status> {
+    fn check_mode(&mut self, allowed: &[State]) -> Option<Status> {
         if allowed.contains(&self.mode()) {
             None
         } else {
             let mode = self.mode();
-            Some(self.error(function, format!("illegal call in state {mode:?}")))
+            Some(self.error(format!("illegal call in state {mode:?}")))
         }
     }
 
     /// A getter or setter of a type the model has no variables of: any value reference is
     /// unknown (an empty call is fine).
-    fn no_variables_of(
-        &mut self,
-        function: &str,
-        allowed: &[State],
-        vrs: &[u32],
-        type_name: &str,
-    ) -> Status {
-        if let Some(s) = self.check_mode(function, allowed) {
+    fn no_variables_of(&mut self, allowed: &[State], vrs: &[u32], type_name: &str) -> Status {
+        if let Some(s) = self.check_mode(allowed) {
             return s;
         }
         match vrs.first() {
             None => Status::Ok,
-            Some(vr) => self.error(
-                function,
-                format!("unknown value reference {vr} (this FMU has no {type_name} variables)"),
-            ),
+            Some(vr) => self.error(format!(
+                "unknown value reference {vr} (this FMU has no {type_name} variables)"
+            )),
         }
     }
 }
 
-/// What an instance keeps for the protocol besides its model: the importer's logger and the
-/// FMU states it handed out.
+/// What an instance keeps for the protocol besides its model: the standard it was instantiated
+/// by, the importer's logger, the FMU states it handed out, and the C function being called
+/// (set by the C ABI on entry, so every log line names it in the importer's standard).
 pub struct Protocol<T> {
+    pub standard: Standard,
     pub logger: Logger,
     pub states: FmuStates<T>,
+    pub function: &'static str,
 }
 
 impl<T> Protocol<T> {
-    pub fn new(logger: Logger) -> Self {
+    pub fn new(standard: Standard, logger: Logger) -> Self {
         Self {
+            standard,
             logger,
             states: FmuStates::default(),
+            function: "",
         }
     }
 }
