@@ -51,8 +51,12 @@ pub trait Slave: Sized {
     fn set_boolean(&mut self, vrs: &[u32], _values: &[i32]) -> Status {
         self.no_variables_of(SETTERS, vrs, "Boolean")
     }
-    /// `fmi2DoStep` from `current` by `h`.
-    fn do_step(&mut self, current: f64, h: f64) -> Status;
+    /// The model's clock: where the next communication step must start.
+    fn time(&self) -> f64;
+    /// One communication step from `current` (the model's [`Slave::time`]) by `h` (finite and
+    /// positive, ending at a finite time), in `StepComplete`: what [`Slave::do_step`] runs once
+    /// the call is legal.
+    fn step(&mut self, current: f64, h: f64) -> Status;
     /// `fmi2LastSuccessfulTime`.
     fn last_successful_time(&self) -> f64;
     /// `fmi2Terminated`: whether the slave asks the master to end the simulation.
@@ -77,6 +81,29 @@ pub trait Slave: Sized {
             }
             Err(e) => self.error(e),
         }
+    }
+
+    /// `fmi2DoStep` / `fmi3DoStep`: the model's [`Slave::step`] if the call is legal.
+    fn do_step(&mut self, current: f64, h: f64) -> Status {
+        if let Some(s) = self.check_mode(&[State::StepComplete]) {
+            return s;
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return self.error(format!("communicationStepSize {h} must be finite and > 0"));
+        }
+        let t = self.time();
+        if !current.is_finite() || (current - t).abs() > 1e-9 * t.abs().max(1.0) {
+            return self.error(format!(
+                "currentCommunicationPoint {current} does not match the FMU's time {t}"
+            ));
+        }
+        if !(current + h).is_finite() {
+            // Otherwise the clock would become inf: NaN outputs and no next step.
+            return self.error(format!(
+                "a step of {h} s from t = {current} ends beyond the largest representable time"
+            ));
+        }
+        self.step(current, h)
     }
 
     fn enter_initialization_mode(&mut self) -> Status {
@@ -197,11 +224,26 @@ impl<T> Protocol<T> {
     }
 }
 
-/// An FMU state's bytes (`fmi2SerializeFMUstate`), versioned by the model.
+/// An FMU state's bytes (`fmi2SerializeFMUstate`, `fmi3SerializeFMUState`): the model's
+/// [`StateHeader`], then its payload.
 pub trait Serialized: Sized {
-    fn encode(&self) -> Vec<u8>;
+    fn header() -> StateHeader;
+    /// The bytes after the header.
+    fn write_payload(&self, w: &mut Vec<u8>);
+    /// The state from the bytes after a valid header; refuses anything else, saying why.
+    fn read_payload(payload: &[u8]) -> Result<Self, String>;
+
+    fn encode(&self) -> Vec<u8> {
+        let mut w = Vec::with_capacity(StateHeader::LEN + 512);
+        Self::header().write(&mut w);
+        self.write_payload(&mut w);
+        w
+    }
+
     /// Refuses bytes that are not a serialized state of this model, saying why.
-    fn decode(bytes: &[u8]) -> Result<Self, String>;
+    fn decode(bytes: &[u8]) -> Result<Self, String> {
+        Self::read_payload(Self::header().check(bytes)?)
+    }
 }
 
 /// The FMU states an instance handed out (`Box<T>` behind each `fmi2FMUstate`), owned here and
@@ -262,4 +304,78 @@ impl<T> Drop for FmuStates<T> {
             drop(unsafe { Box::from_raw(ptr as *mut T) });
         }
     }
+}
+
+/// The header every serialized FMU state of this project starts with — magic (8 bytes), layout
+/// version (u32, little-endian), the GUID's 38 ASCII bytes — so a state of another FMU, layout
+/// or interface is refused before its payload is read.
+pub struct StateHeader {
+    pub magic: &'static [u8; 8],
+    pub version: u32,
+    pub guid: &'static str,
+    /// The model's name, for the messages.
+    pub model: &'static str,
+}
+
+impl StateHeader {
+    /// Bytes of the header (the GUID is `{8-4-4-4-12}`: 38 bytes).
+    pub const LEN: usize = 8 + 4 + 38;
+
+    pub fn write(&self, w: &mut Vec<u8>) {
+        w.extend_from_slice(self.magic);
+        w.extend_from_slice(&self.version.to_le_bytes());
+        w.extend_from_slice(self.guid.as_bytes());
+    }
+
+    /// The bytes after a valid header; a short buffer or any other header is refused, saying why.
+    pub fn check<'a>(&self, bytes: &'a [u8]) -> Result<&'a [u8], String> {
+        if bytes.len() < Self::LEN {
+            return Err(format!(
+                "{} bytes are too few for an FMU state ({}-byte header)",
+                bytes.len(),
+                Self::LEN
+            ));
+        }
+        let model = self.model;
+        if &bytes[..8] != self.magic {
+            return Err(format!("not a {model} FMU state (magic bytes differ)"));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != self.version {
+            return Err(format!(
+                "FMU state layout version {version}; this FMU reads version {}",
+                self.version
+            ));
+        }
+        if &bytes[12..Self::LEN] != self.guid.as_bytes() {
+            return Err(format!(
+                "FMU state of another {model} interface (GUID differs)"
+            ));
+        }
+        Ok(&bytes[Self::LEN..])
+    }
+}
+
+/// The accessors of [`Slave`] for an instance with the fields `protocol` (a [`Protocol`]) and
+/// `core` (its snapshot, with `mode` and `last_successful_time`): expand inside the
+/// `impl Slave for …` block.
+#[macro_export]
+macro_rules! slave_accessors {
+    ($snapshot:ty) => {
+        fn protocol(&self) -> &$crate::slave::Protocol<$snapshot> {
+            &self.protocol
+        }
+        fn protocol_mut(&mut self) -> &mut $crate::slave::Protocol<$snapshot> {
+            &mut self.protocol
+        }
+        fn mode(&self) -> $crate::protocol::State {
+            self.core.mode
+        }
+        fn set_mode(&mut self, mode: $crate::protocol::State) {
+            self.core.mode = mode;
+        }
+        fn last_successful_time(&self) -> f64 {
+            self.core.last_successful_time
+        }
+    };
 }

@@ -7,7 +7,7 @@ impl Description<'_> {
         let mut x = String::new();
         self.prologue(&mut x);
         self.fmi2_header(&mut x);
-        self.definitions(&mut x, "");
+        self.definitions(&mut x, "", "status fmi2");
         x.push_str("  <ModelVariables>\n");
         for (i, v) in self.variables.iter().enumerate() {
             let initial = v

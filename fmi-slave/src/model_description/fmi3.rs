@@ -9,7 +9,7 @@ impl Description<'_> {
         let mut x = String::new();
         self.prologue(&mut x);
         self.fmi3_header(&mut x);
-        self.definitions(&mut x, &self.type_definitions());
+        self.definitions(&mut x, &self.type_definitions(), "status fmi3");
         x.push_str("  <ModelVariables>\n");
         x.push_str(&format!(
             "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" \

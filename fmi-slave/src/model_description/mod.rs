@@ -22,10 +22,10 @@ pub struct Description<'a> {
     pub description: &'a str,
     /// FMI 2.0's `guid`, FMI 3.0's `instantiationToken`.
     pub guid: &'a str,
-    /// Unit name and its `<BaseUnit …/>` element.
-    pub units: &'a [(&'a str, &'a str)],
-    /// Name and description of each debug-logging category.
-    pub log_categories: &'a [(&'a str, &'a str)],
+    /// Unit name and its `<BaseUnit …/>` element ([`units`]).
+    pub units: Vec<(&'static str, &'static str)>,
+    /// Name and description of each debug-logging category ([`log_categories`]).
+    pub log_categories: Vec<(&'static str, String)>,
     /// The choices a variable of [`Kind::Enumeration`] names.
     pub enumerations: Vec<EnumerationType>,
     /// `DefaultExperiment`: start time, stop time and step size as written.
@@ -33,6 +33,60 @@ pub struct Description<'a> {
     pub variables: Vec<Variable>,
     /// The outputs in `ModelStructure` order.
     pub outputs: Vec<Output>,
+}
+
+/// Every unit the FMUs use, with its SI base-unit exponents and factor.
+const UNITS: &[(&str, &str)] = &[
+    ("1", r#"<BaseUnit/>"#),
+    (
+        "1/h",
+        r#"<BaseUnit s="-1" factor="0.0002777777777777778"/>"#,
+    ),
+    ("A", r#"<BaseUnit A="1"/>"#),
+    ("Ah", r#"<BaseUnit A="1" s="1" factor="3600"/>"#),
+    ("F", r#"<BaseUnit kg="-1" m="-2" s="4" A="2"/>"#),
+    ("Ohm", r#"<BaseUnit kg="1" m="2" s="-3" A="-2"/>"#),
+    ("V", r#"<BaseUnit kg="1" m="2" s="-3" A="-1"/>"#),
+    ("kJ", r#"<BaseUnit kg="1" m="2" s="-2" factor="1000"/>"#),
+    ("kW", r#"<BaseUnit kg="1" m="2" s="-3" factor="1000"/>"#),
+    ("s", r#"<BaseUnit s="1"/>"#),
+    ("us", r#"<BaseUnit s="1" factor="1e-06"/>"#),
+];
+
+/// The definitions of the named units, in that order (a name not in the table is a programming
+/// error, caught when the model description is generated).
+pub fn units(names: &[&str]) -> Vec<(&'static str, &'static str)> {
+    names
+        .iter()
+        .map(|n| {
+            *UNITS
+                .iter()
+                .find(|(name, _)| name == n)
+                .unwrap_or_else(|| panic!("unit {n:?} has no definition in fmi-slave"))
+        })
+        .collect()
+}
+
+/// The log categories of [`crate::logger::CATEGORY_NAMES`] with their descriptions: what
+/// `logEvents` covers, and what the Warning, Discard and Error messages are about (each
+/// ` (…)` or empty).
+pub fn log_categories(events: &str, about: [&str; 3]) -> Vec<(&'static str, String)> {
+    let [warning, discard, error] = about;
+    let names = crate::logger::CATEGORY_NAMES;
+    vec![
+        (names[0], events.to_string()),
+        (
+            names[1],
+            format!("Messages with status fmi2Warning{warning}"),
+        ),
+        (
+            names[2],
+            format!("Messages with status fmi2Discard{discard}"),
+        ),
+        (names[3], format!("Messages with status fmi2Error{error}")),
+        (names[4], "Messages with status fmi2Fatal".to_string()),
+        (names[5], "All messages".to_string()),
+    ]
 }
 
 /// A choice: FMI 3.0 declares it as an `EnumerationType`, FMI 2.0 as an Integer code whose
@@ -167,11 +221,12 @@ impl Description<'_> {
         ));
     }
 
-    /// Units, log categories and the default experiment, written alike in both standards;
-    /// `types` (FMI 3.0's type definitions) goes between the units and the categories.
-    fn definitions(&self, x: &mut String, types: &str) {
+    /// Units, log categories and the default experiment, written alike in both standards but
+    /// for the statuses' names; `types` (FMI 3.0's type definitions) goes between the units and
+    /// the categories.
+    fn definitions(&self, x: &mut String, types: &str, status_prefix: &str) {
         x.push_str("  <UnitDefinitions>\n");
-        for (name, base) in self.units {
+        for (name, base) in &self.units {
             x.push_str(&format!(
                 "    <Unit name=\"{}\">{base}</Unit>\n",
                 escape(name)
@@ -180,10 +235,10 @@ impl Description<'_> {
         x.push_str("  </UnitDefinitions>\n");
         x.push_str(types);
         x.push_str("  <LogCategories>\n");
-        for (name, desc) in self.log_categories {
+        for (name, desc) in &self.log_categories {
             x.push_str(&format!(
                 "    <Category name=\"{name}\" description=\"{}\"/>\n",
-                escape(desc)
+                escape(&desc.replace("status fmi2", status_prefix))
             ));
         }
         x.push_str("  </LogCategories>\n");

@@ -81,21 +81,7 @@ impl Slave for Instance {
             warned_invalid: false,
         }
     }
-    fn protocol(&self) -> &Protocol<Core> {
-        &self.protocol
-    }
-    fn protocol_mut(&mut self) -> &mut Protocol<Core> {
-        &mut self.protocol
-    }
-    fn mode(&self) -> State {
-        self.core.mode
-    }
-    fn set_mode(&mut self, mode: State) {
-        self.core.mode = mode;
-    }
-    fn last_successful_time(&self) -> f64 {
-        self.core.last_successful_time
-    }
+    fmi_slave::slave_accessors!(Core);
     /// The controller never asks to terminate (it commands zero current instead).
     fn wants_to_terminate(&self) -> bool {
         false
@@ -326,24 +312,11 @@ impl Slave for Instance {
         Status::Ok
     }
 
-    fn do_step(&mut self, current: f64, h: f64) -> Status {
-        if let Some(s) = self.check_mode(&[StepComplete]) {
-            return s;
-        }
-        if !(h.is_finite() && h > 0.0) {
-            return self.error(format!("communicationStepSize {h} must be finite and > 0"));
-        }
-        let t = self.core.time;
-        if !current.is_finite() || (current - t).abs() > 1e-9 * t.abs().max(1.0) {
-            return self.error(format!(
-                "currentCommunicationPoint {current} does not match the FMU's time {t}"
-            ));
-        }
-        if !(current + h).is_finite() {
-            return self.error(format!(
-                "a step of {h} s from t = {current} ends beyond the largest representable time"
-            ));
-        }
+    fn time(&self) -> f64 {
+        self.core.time
+    }
+
+    fn step(&mut self, current: f64, h: f64) -> Status {
         let inputs = self.measurements();
         let Some(unit) = self.unit.as_mut() else {
             return self.error("no controller (internal state lost)");

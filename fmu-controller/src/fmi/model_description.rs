@@ -15,35 +15,20 @@ use super::variables::{
 pub const MODEL_NAME: &str = "HessController";
 pub const MODEL_IDENTIFIER: &str = "HessController";
 
-/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
-pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    (
-        "logEvents",
-        "Instantiation, initialization, termination, reset, samples with unusable inputs after the first",
-    ),
-    (
-        "logStatusWarning",
-        "Messages with status fmi2Warning (first sample with unusable inputs: zero command)",
-    ),
-    ("logStatusDiscard", "Messages with status fmi2Discard"),
-    (
-        "logStatusError",
-        "Messages with status fmi2Error (bad parameter, illegal call sequence, step crossing a sample)",
-    ),
-    ("logStatusFatal", "Messages with status fmi2Fatal"),
-    ("logAll", "All messages"),
-];
+/// Units of the variables (defined once in `fmi-slave`).
+const UNITS: &[&str] = &["1", "A", "Ah", "Ohm", "V", "kW", "s", "us"];
 
-const UNITS: &[(&str, &str)] = &[
-    ("1", r#"<BaseUnit/>"#),
-    ("A", r#"<BaseUnit A="1"/>"#),
-    ("Ah", r#"<BaseUnit A="1" s="1" factor="3600"/>"#),
-    ("Ohm", r#"<BaseUnit kg="1" m="2" s="-3" A="-2"/>"#),
-    ("V", r#"<BaseUnit kg="1" m="2" s="-3" A="-1"/>"#),
-    ("kW", r#"<BaseUnit kg="1" m="2" s="-3" factor="1000"/>"#),
-    ("s", r#"<BaseUnit s="1"/>"#),
-    ("us", r#"<BaseUnit s="1" factor="1e-06"/>"#),
-];
+/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
+fn log_categories() -> Vec<(&'static str, String)> {
+    model_description::log_categories(
+        "Instantiation, initialization, termination, reset, samples with unusable inputs after the first",
+        [
+            " (first sample with unusable inputs: zero command)",
+            "",
+            " (bad parameter, illegal call sequence, step crossing a sample)",
+        ],
+    )
+}
 
 const DESCRIPTION: &str = "HESS controller: SIC supervisor over MPC+ 0.5 Hz / MPC+ 0.05 Hz / MPC- with the sequential estimator (or MPC- with the multi-scale EKF), power-tracking layer. \
 Samples at its own sample times (0.2 s, 1 s); the measurements at sample k decide the command output over [t(k+1), t(k+2)) (one-sample delay); \
@@ -61,8 +46,8 @@ pub fn description() -> Description<'static> {
         version: env!("CARGO_PKG_VERSION"),
         description: DESCRIPTION,
         guid: guid(),
-        units: UNITS,
-        log_categories: LOG_CATEGORIES,
+        units: model_description::units(UNITS),
+        log_categories: log_categories(),
         enumerations: [EnumParameter::Arm, EnumParameter::DemandSource]
             .into_iter()
             .map(|e| EnumerationType {
@@ -168,14 +153,5 @@ fn variable(
         variability,
         initial,
         element,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn log_categories_are_the_loggers() {
-        let names: Vec<&str> = super::LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
-        assert_eq!(names, fmi_slave::logger::CATEGORY_NAMES);
     }
 }

@@ -5,59 +5,49 @@
 //! Untrusted bytes are refused when truncated, oversized, of another version or interface, or
 //! when the decoded configuration or controller state does not validate.
 
+use fmi_slave::slave::{Serialized, StateHeader};
+
 use super::instance::{Core, State};
 use super::variables::guid;
 
-const MAGIC: &[u8; 8] = b"HESSCTL\0";
 pub const VERSION: u32 = 1;
-const HEADER: usize = 8 + 4 + 38 + 8;
+/// The header and the payload's length.
+const HEADER: usize = StateHeader::LEN + 8;
 /// Refuse payloads larger than this (a state is a few kB; the estimator's histories are bounded
 /// by their windows).
 const MAX_PAYLOAD: usize = 16 << 20;
 
-impl fmi_slave::slave::Serialized for Core {
-    fn encode(&self) -> Vec<u8> {
-        encode(self)
+impl Serialized for Core {
+    fn header() -> StateHeader {
+        StateHeader {
+            magic: b"HESSCTL\0",
+            version: VERSION,
+            guid: guid(),
+            model: "HessController",
+        }
     }
 
-    fn decode(bytes: &[u8]) -> Result<Self, String> {
-        decode(bytes)
+    /// The CBOR of `Core` behind its length.
+    fn write_payload(&self, w: &mut Vec<u8>) {
+        let mut cbor = Vec::with_capacity(4096);
+        ciborium::into_writer(self, &mut cbor).expect("writing to a Vec cannot fail");
+        w.extend_from_slice(&(cbor.len() as u64).to_le_bytes());
+        w.extend_from_slice(&cbor);
+    }
+
+    fn read_payload(payload: &[u8]) -> Result<Self, String> {
+        read(payload)
     }
 }
 
-pub fn encode(core: &Core) -> Vec<u8> {
-    let mut payload = Vec::with_capacity(4096);
-    ciborium::into_writer(core, &mut payload).expect("writing to a Vec cannot fail");
-    let mut w = Vec::with_capacity(HEADER + payload.len());
-    w.extend_from_slice(MAGIC);
-    w.extend_from_slice(&VERSION.to_le_bytes());
-    w.extend_from_slice(guid().as_bytes());
-    w.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    w.extend_from_slice(&payload);
-    w
-}
-
-pub fn decode(bytes: &[u8]) -> Result<Core, String> {
-    if bytes.len() < HEADER {
+fn read(payload: &[u8]) -> Result<Core, String> {
+    let Some((len, rest)) = payload.split_first_chunk::<8>() else {
         return Err(format!(
             "{} bytes are too few for an FMU state ({HEADER}-byte header)",
-            bytes.len()
+            StateHeader::LEN + payload.len()
         ));
-    }
-    if &bytes[..8] != MAGIC {
-        return Err("not a HessController FMU state (magic bytes differ)".into());
-    }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != VERSION {
-        return Err(format!(
-            "FMU state version {version}; this FMU reads version {VERSION}"
-        ));
-    }
-    if &bytes[12..50] != guid().as_bytes() {
-        return Err("FMU state of another interface (GUID differs)".into());
-    }
-    let len = u64::from_le_bytes(bytes[50..58].try_into().expect("8 bytes"));
-    let rest = &bytes[HEADER..];
+    };
+    let len = u64::from_le_bytes(*len);
     if len > MAX_PAYLOAD as u64 || len != rest.len() as u64 {
         return Err(format!(
             "payload length {len} does not match the {} bytes that follow",

@@ -8,41 +8,20 @@ use crate::physics::PlantParams;
 
 pub const MODEL_NAME: &str = "HessPlant";
 pub const MODEL_IDENTIFIER: &str = "HessPlant";
-/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
-pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    (
-        "logEvents",
-        "Instantiation, initialization, termination, reset, FMU state operations",
-    ),
-    ("logStatusWarning", "Messages with status fmi2Warning"),
-    (
-        "logStatusDiscard",
-        "Messages with status fmi2Discard (a step refused by the physics)",
-    ),
-    (
-        "logStatusError",
-        "Messages with status fmi2Error (bad input, illegal call sequence)",
-    ),
-    ("logStatusFatal", "Messages with status fmi2Fatal"),
-    ("logAll", "All messages"),
-];
+/// Units of the variables (defined once in `fmi-slave`).
+const UNITS: &[&str] = &["1", "1/h", "A", "Ah", "F", "Ohm", "V", "kJ", "kW", "s"];
 
-/// Units with their SI base-unit exponents and factor.
-const UNITS: &[(&str, &str)] = &[
-    ("1", r#"<BaseUnit/>"#),
-    (
-        "1/h",
-        r#"<BaseUnit s="-1" factor="0.0002777777777777778"/>"#,
-    ),
-    ("A", r#"<BaseUnit A="1"/>"#),
-    ("Ah", r#"<BaseUnit A="1" s="1" factor="3600"/>"#),
-    ("F", r#"<BaseUnit kg="-1" m="-2" s="4" A="2"/>"#),
-    ("Ohm", r#"<BaseUnit kg="1" m="2" s="-3" A="-2"/>"#),
-    ("V", r#"<BaseUnit kg="1" m="2" s="-3" A="-1"/>"#),
-    ("kJ", r#"<BaseUnit kg="1" m="2" s="-2" factor="1000"/>"#),
-    ("kW", r#"<BaseUnit kg="1" m="2" s="-3" factor="1000"/>"#),
-    ("s", r#"<BaseUnit s="1"/>"#),
-];
+/// Log categories understood by `fmi2SetDebugLogging` / `fmi3SetDebugLogging`.
+fn log_categories() -> Vec<(&'static str, String)> {
+    model_description::log_categories(
+        "Instantiation, initialization, termination, reset, FMU state operations",
+        [
+            "",
+            " (a step refused by the physics)",
+            " (bad input, illegal call sequence)",
+        ],
+    )
+}
 
 /// The model description of both standards (`.fmi2_xml()`, `.fmi3_xml()`).
 pub fn description() -> Description<'static> {
@@ -55,8 +34,8 @@ pub fn description() -> Description<'static> {
         version: env!("CARGO_PKG_VERSION"),
         description: "Battery/supercapacitor HESS plant: first-order battery ECM with nonlinear OCV, monitored 18650 cell with noisy voltage sensor, SC RC model, energy meters",
         guid: guid(),
-        units: UNITS,
-        log_categories: LOG_CATEGORIES,
+        units: model_description::units(UNITS),
+        log_categories: log_categories(),
         enumerations: Vec::new(),
         default_experiment: ("0", "1089", "1"),
         variables: VARIABLES.iter().map(|v| variable(v, &defaults)).collect(),
@@ -135,13 +114,4 @@ fn outputs() -> Vec<Output> {
             _ => None,
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn log_categories_are_the_loggers() {
-        let names: Vec<&str> = super::LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
-        assert_eq!(names, fmi_slave::logger::CATEGORY_NAMES);
-    }
 }

@@ -12,27 +12,45 @@ use crate::physics::{
     EcmParams, EcmState, EnergyMeters, NoiseRng, OcvCurve, Plant, PlantParams, ScParams,
 };
 
+use fmi_slave::slave::{Serialized, StateHeader};
+
 use super::instance::{Core, State};
 use super::variables::guid;
 
-const MAGIC: &[u8; 8] = b"HESSFMU\0";
 const VERSION: u32 = 1;
 
-impl fmi_slave::slave::Serialized for Core {
-    fn encode(&self) -> Vec<u8> {
-        encode(self)
+impl Serialized for Core {
+    fn header() -> StateHeader {
+        StateHeader {
+            magic: b"HESSFMU\0",
+            version: VERSION,
+            guid: guid(),
+            model: "HessPlant",
+        }
     }
 
+    fn write_payload(&self, w: &mut Vec<u8>) {
+        write(self, w)
+    }
+
+    fn read_payload(payload: &[u8]) -> Result<Self, String> {
+        read(payload)
+    }
+
+    /// The layout has a fixed length: a buffer of any other is refused before a byte is read.
     fn decode(bytes: &[u8]) -> Result<Self, String> {
-        decode(bytes)
+        if bytes.len() != encoded_len() {
+            return Err(format!(
+                "buffer of {} bytes, expected {} (layout version {VERSION})",
+                bytes.len(),
+                encoded_len()
+            ));
+        }
+        read(Self::header().check(bytes)?)
     }
 }
 
-pub fn encode(core: &Core) -> Vec<u8> {
-    let mut w = Vec::with_capacity(512);
-    w.extend_from_slice(MAGIC);
-    w.extend_from_slice(&VERSION.to_le_bytes());
-    w.extend_from_slice(guid().as_bytes());
+fn write(core: &Core, w: &mut Vec<u8>) {
     w.push(mode_code(core.mode));
     let p = core.plant.params();
     let mut f = |x: f64| w.extend_from_slice(&x.to_le_bytes());
@@ -92,7 +110,6 @@ pub fn encode(core: &Core) -> Vec<u8> {
     }
     tail.push(core.wants_to_terminate as u8);
     w.extend_from_slice(&tail);
-    w
 }
 
 /// Expected length of a v1 buffer.
@@ -131,27 +148,11 @@ impl Reader<'_> {
     }
 }
 
-pub fn decode(bytes: &[u8]) -> Result<Core, String> {
-    if bytes.len() != encoded_len() {
-        return Err(format!(
-            "buffer of {} bytes, expected {} (layout version {VERSION})",
-            bytes.len(),
-            encoded_len()
-        ));
-    }
-    let mut r = Reader { bytes, at: 0 };
-    if r.take(8)? != MAGIC {
-        return Err("not a HessPlant FMU state (bad magic)".into());
-    }
-    let version = u32::from_le_bytes(r.take(4)?.try_into().map_err(|_| "truncated")?);
-    if version != VERSION {
-        return Err(format!(
-            "FMU state layout version {version}, this FMU reads version {VERSION}"
-        ));
-    }
-    if r.take(guid().len())? != guid().as_bytes() {
-        return Err("FMU state was saved by an FMU with a different interface (GUID)".into());
-    }
+fn read(payload: &[u8]) -> Result<Core, String> {
+    let mut r = Reader {
+        bytes: payload,
+        at: 0,
+    };
     let mode = mode_from(r.take(1)?[0])?;
     let ocv = OcvCurve {
         k0: r.f64()?,
@@ -297,29 +298,29 @@ mod tests {
         core.plant.step(50.0, -20.0, 3.0).unwrap();
         core.inputs = [50.0, -20.0];
         core.mode = State::StepComplete;
-        let bytes = encode(&core);
+        let bytes = core.encode();
         assert_eq!(bytes.len(), encoded_len());
-        assert_eq!(decode(&bytes).unwrap(), core);
+        assert_eq!(Core::decode(&bytes).unwrap(), core);
     }
 
     #[test]
     fn corrupted_buffers_are_refused() {
-        let bytes = encode(&Core::new());
+        let bytes = Core::new().encode();
         assert!(
-            decode(&bytes[..bytes.len() - 1])
+            Core::decode(&bytes[..bytes.len() - 1])
                 .unwrap_err()
                 .contains("expected")
         );
         let mut longer = bytes.clone();
         longer.push(0);
-        assert!(decode(&longer).is_err());
+        assert!(Core::decode(&longer).is_err());
         let mut v2 = bytes.clone();
         v2[8] = 2;
-        assert!(decode(&v2).unwrap_err().contains("version 2"));
+        assert!(Core::decode(&v2).unwrap_err().contains("version 2"));
         let mut nan = bytes.clone();
         let at = 8 + 4 + guid().len() + 1;
         nan[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
-        assert!(decode(&nan).unwrap_err().contains("non-finite"));
-        assert!(decode(&[]).is_err());
+        assert!(Core::decode(&nan).unwrap_err().contains("non-finite"));
+        assert!(Core::decode(&[]).is_err());
     }
 }

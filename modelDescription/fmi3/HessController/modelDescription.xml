@@ -31,10 +31,10 @@
   </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Instantiation, initialization, termination, reset, samples with unusable inputs after the first"/>
-    <Category name="logStatusWarning" description="Messages with status fmi2Warning (first sample with unusable inputs: zero command)"/>
-    <Category name="logStatusDiscard" description="Messages with status fmi2Discard"/>
-    <Category name="logStatusError" description="Messages with status fmi2Error (bad parameter, illegal call sequence, step crossing a sample)"/>
-    <Category name="logStatusFatal" description="Messages with status fmi2Fatal"/>
+    <Category name="logStatusWarning" description="Messages with status fmi3Warning (first sample with unusable inputs: zero command)"/>
+    <Category name="logStatusDiscard" description="Messages with status fmi3Discard"/>
+    <Category name="logStatusError" description="Messages with status fmi3Error (bad parameter, illegal call sequence, step crossing a sample)"/>
+    <Category name="logStatusFatal" description="Messages with status fmi3Fatal"/>
     <Category name="logAll" description="All messages"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="3267" stepSize="0.2"/>

@@ -18,10 +18,10 @@
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Instantiation, initialization, termination, reset, FMU state operations"/>
-    <Category name="logStatusWarning" description="Messages with status fmi2Warning"/>
-    <Category name="logStatusDiscard" description="Messages with status fmi2Discard (a step refused by the physics)"/>
-    <Category name="logStatusError" description="Messages with status fmi2Error (bad input, illegal call sequence)"/>
-    <Category name="logStatusFatal" description="Messages with status fmi2Fatal"/>
+    <Category name="logStatusWarning" description="Messages with status fmi3Warning"/>
+    <Category name="logStatusDiscard" description="Messages with status fmi3Discard (a step refused by the physics)"/>
+    <Category name="logStatusError" description="Messages with status fmi3Error (bad input, illegal call sequence)"/>
+    <Category name="logStatusFatal" description="Messages with status fmi3Fatal"/>
     <Category name="logAll" description="All messages"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="1089" stepSize="1"/>
