@@ -27,6 +27,11 @@ cargo xtask package-ssp
 export HESS_CONTROLLER_FMU="$PWD/target/fmu/HessController.fmu"
 export HESS_SSP="$PWD/target/fmu/HessSystem.ssp"
 
+step "FMI 3.0 archives of both FMUs (the same binaries, FMI 3.0 model descriptions and platform tuples)"
+cargo xtask package-fmi3
+export HESS_FMU3="$PWD/target/fmu/fmi3/HessPlant.fmu"
+export HESS_CONTROLLER_FMU3="$PWD/target/fmu/fmi3/HessController.fmu"
+
 step "Windows build of the importer (hess.exe, for the win64 binaries under Wine)"
 cargo xtask windows-importer
 export HESS_WINDOWS_HESS="$PWD/target/platforms/x86_64-win7-windows-gnu/release/hess.exe"
@@ -43,9 +48,9 @@ trap 'rm -rf "$so_dir"' EXIT
 "$HESS_PYTHON" -c 'import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extract(sys.argv[2], sys.argv[3])' \
   "$HESS_FMU" binaries/linux64/HessPlant.so "$so_dir"
 HESS_FUZZ_SO="$so_dir/binaries/linux64/HessPlant.so" \
-  cargo test --release -p e2e --test fuzz_c_abi --test fuzz_fmu_state -- --nocapture
+  cargo test --release -p e2e --test fuzz_c_abi --test fuzz_fmu_state --test fuzz_fmi3 -- --nocapture
 
-step "memory checks under valgrind (leaks over 1 000 FMU cycles, FMU-state deserialization)"
+step "memory checks under valgrind (leaks over 1 000 FMU cycles in FMI 2.0 and 3.0, FMU-state deserialization, FMI 3.0 call sequences)"
 tools/valgrind_check.sh
 
 echo

@@ -5,8 +5,11 @@
 #  2. 1 000 instantiate/step/free cycles of the controller FMU, all five arms in turn
 #     (orchestrator/examples/controller_leak_cycles.rs; HESS_CONTROLLER_FMU or
 #     target/fmu/HessController.fmu);
-#  3. the FMU-state deserialization fuzz test (tests/tests/fuzz_fmu_state.rs), whose buffers are
-#     exact-size heap allocations: no read out of bounds, no leak.
+#  3. the same 1 000 cycles of both FMUs' FMI 3.0 archives (HESS_FMU3, HESS_CONTROLLER_FMU3 or
+#     target/fmu/fmi3/), through the importer's FMI 3.0 side;
+#  4. the FMU-state deserialization fuzz test (tests/tests/fuzz_fmu_state.rs), whose buffers are
+#     exact-size heap allocations: no read out of bounds, no leak;
+#  5. the FMI 3.0 call-sequence fuzz test (tests/tests/fuzz_fmi3.rs), fewer cases.
 # Needs valgrind (tools/setup.sh installs it) and the packaged FMU (HESS_FMU or
 # target/fmu/HessPlant.fmu). Fails with a message if either is missing.
 set -euo pipefail
@@ -27,6 +30,14 @@ if [ ! -f "$CONTROLLER_FMU" ]; then
   echo "valgrind_check: $CONTROLLER_FMU is missing; run \`cargo xtask package-controller-fmu\` or set HESS_CONTROLLER_FMU" >&2
   exit 1
 fi
+FMU3="${HESS_FMU3:-$PWD/target/fmu/fmi3/HessPlant.fmu}"
+CONTROLLER_FMU3="${HESS_CONTROLLER_FMU3:-$PWD/target/fmu/fmi3/HessController.fmu}"
+for f in "$FMU3" "$CONTROLLER_FMU3"; do
+  if [ ! -f "$f" ]; then
+    echo "valgrind_check: $f is missing; run \`cargo xtask package-fmi3\` or set HESS_FMU3 / HESS_CONTROLLER_FMU3" >&2
+    exit 1
+  fi
+done
 TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
 LOGS="$(mktemp -d)"
 trap 'rm -rf "$LOGS"' EXIT
@@ -57,16 +68,30 @@ cargo build --release -q -p orchestrator --example controller_leak_cycles
 run controller_leak_cycles "$TARGET/release/examples/controller_leak_cycles" "$CONTROLLER_FMU" 1000
 grep -h "cycles done" "$LOGS/controller_leak_cycles.out" | sed 's/^/    /'
 
-FUZZ_EXE=$(cargo test --release -q -p e2e --test fuzz_fmu_state --no-run --message-format=json 2>/dev/null \
-  | python3 -c 'import json,sys
+run leak_cycles_fmi3 "$TARGET/release/examples/leak_cycles" "$FMU3" 1000
+grep -h "cycles done" "$LOGS/leak_cycles_fmi3.out" | sed 's/^/    /'
+run controller_leak_cycles_fmi3 "$TARGET/release/examples/controller_leak_cycles" "$CONTROLLER_FMU3" 1000
+grep -h "cycles done" "$LOGS/controller_leak_cycles_fmi3.out" | sed 's/^/    /'
+
+# The executable of the e2e test $1.
+test_exe() {
+  local exe
+  exe=$(cargo test --release -q -p e2e --test "$1" --no-run --message-format=json 2>/dev/null \
+    | python3 -c 'import json,sys
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "fuzz_fmu_state":
-        print(m["executable"])')
-if [ -z "$FUZZ_EXE" ]; then
-  echo "valgrind_check: could not build tests/tests/fuzz_fmu_state.rs" >&2
-  exit 1
-fi
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == sys.argv[1]:
+        print(m["executable"])' "$1")
+  if [ -z "$exe" ]; then
+    echo "valgrind_check: could not build tests/tests/$1.rs" >&2
+    exit 1
+  fi
+  echo "$exe"
+}
+FUZZ_EXE=$(test_exe fuzz_fmu_state)
 HESS_FUZZ_STATE_CASES=300 run fuzz_fmu_state "$FUZZ_EXE" --test-threads 1 --nocapture
 grep -hE "test result|flips|buffers tried|refused" "$LOGS/fuzz_fmu_state.out" | sed 's/^/    /'
+FUZZ3_EXE=$(test_exe fuzz_fmi3)
+HESS_FUZZ_FMI3_CASES=40 run fuzz_fmi3 "$FUZZ3_EXE" --test-threads 1 --nocapture
+grep -hE "test result|FMI 3.0 calls" "$LOGS/fuzz_fmi3.out" | sed 's/^/    /'
 echo "valgrind_check: ok"

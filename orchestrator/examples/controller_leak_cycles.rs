@@ -6,6 +6,7 @@
 //! one refused call, resets and drops the instance. The FMU is reopened every 250 cycles
 //! (unzip, dlopen, dlclose). Under valgrind any definite or indirect leak fails the run.
 
+use orchestrator::fmi::model_description::FmiVersion;
 use orchestrator::fmi::{Fmu, ValueType};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -18,12 +19,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let md = fmu.model_description();
     let real_out: Vec<u32> = md
         .outputs()
-        .filter(|v| v.value_type == ValueType::Real)
+        .filter(|v| matches!(v.value_type, ValueType::Real | ValueType::Float64))
         .map(|v| v.value_reference)
         .collect();
     let int_out: Vec<u32> = md
         .outputs()
-        .filter(|v| v.value_type == ValueType::Integer)
+        .filter(|v| matches!(v.value_type, ValueType::Integer | ValueType::Int32))
         .map(|v| v.value_reference)
         .collect();
     let mut checksum = 0.0;
@@ -32,12 +33,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             fmu = Fmu::open(&path)?;
         }
         let mut inst = fmu.instantiate(&format!("leak{cycle}"))?;
-        let arm = inst.value_reference("arm", ValueType::Integer)?;
+        // An Integer code in FMI 2.0, an Enumeration (set as Int64) in FMI 3.0.
+        let fmi3 = fmu.model_description().fmi == FmiVersion::Fmi3;
+        let arm_type = if fmi3 {
+            ValueType::Int64
+        } else {
+            ValueType::Integer
+        };
+        let arm = inst.value_reference("arm", arm_type)?;
         let inputs: Vec<u32> = ["soc_b", "v_sc", "i_cell", "v_cell", "v_b"]
             .iter()
             .map(|n| inst.value_reference(n, ValueType::Real))
             .collect::<Result<_, _>>()?;
-        inst.set_integer(&[arm], &[(cycle % 5) as i32 + 1])?;
+        let code = (cycle % 5) as i32 + 1;
+        if fmi3 {
+            inst.set_int64(&[arm], &[i64::from(code)])?;
+        } else {
+            inst.set_integer(&[arm], &[code])?;
+        }
         inst.setup_experiment(None, 0.0, None)?;
         inst.enter_initialization_mode()?;
         inst.exit_initialization_mode()?;

@@ -110,28 +110,6 @@ fn c_fixture_discrete_integer_input_matches_fmpy() {
     );
 }
 
-/// Environment for a process that loads a pythonfmu FMU: its binary embeds CPython but does
-/// not link libpython (it expects to be loaded by a Python process), so the library is
-/// preloaded, and PYTHONHOME points the embedded interpreter at its standard library.
-fn pythonfmu_env(python: &Path) -> Vec<(String, String)> {
-    let out = Command::new(python)
-        .args(["-c", "import sys, sysconfig; print(sysconfig.get_config_var('LIBDIR') + '/' + sysconfig.get_config_var('LDLIBRARY')); print(sys.base_prefix)"])
-        .output()
-        .unwrap();
-    let text = String::from_utf8(out.stdout).unwrap();
-    let mut lines = text.lines();
-    let libpython = lines.next().unwrap().to_owned();
-    let home = lines.next().unwrap().to_owned();
-    assert!(
-        Path::new(&libpython).exists(),
-        "{libpython} (the shared libpython pythonfmu FMUs need) is missing; run tools/setup.sh with a Python built with --enable-shared"
-    );
-    vec![
-        ("LD_PRELOAD".into(), libpython),
-        ("PYTHONHOME".into(), home),
-    ]
-}
-
 fn build_pythonfmu(dir: &Path) -> PathBuf {
     let python = python();
     let script = fixtures().join("pythonfmu/PyIntegrator.py");

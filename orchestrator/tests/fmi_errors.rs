@@ -64,17 +64,23 @@ fn fmi_1_0_description() {
     let xml = "<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"1.0\" modelName=\"m\" modelIdentifier=\"m\" guid=\"g\"/>";
     assert_contains(
         &open_error(&fmu_with_description(dir.path(), xml)),
-        "modelDescription.xml line 2: fmiVersion=\"1.0\" is FMI 1.0; this importer supports FMI 2.0 only",
+        "modelDescription.xml line 2: fmiVersion=\"1.0\" is FMI 1.0; this importer supports FMI 2.0 and FMI 3.0",
     );
 }
 
 #[test]
 fn fmi_3_0_description() {
     let dir = tempfile::tempdir().unwrap();
+    // FMI 3.0 is read (tests/fmi3_*.rs); this one lacks the independent variable it must have.
     let xml = "<fmiModelDescription fmiVersion=\"3.0\" modelName=\"m\" instantiationToken=\"g\"><CoSimulation modelIdentifier=\"m\"/></fmiModelDescription>";
     assert_contains(
         &open_error(&fmu_with_description(dir.path(), xml)),
-        "fmiVersion=\"3.0\" is FMI 3.0; this importer supports FMI 2.0 only",
+        "an FMI 3.0 model description must define exactly one (FMI 3.0 §2.4.7.4)",
+    );
+    let xml = "<fmiModelDescription fmiVersion=\"4.0\" modelName=\"m\" instantiationToken=\"g\"/>";
+    assert_contains(
+        &open_error(&fmu_with_description(dir.path(), xml)),
+        "fmiVersion=\"4.0\" is FMI 4.0; this importer supports FMI 2.0 and FMI 3.0",
     );
 }
 

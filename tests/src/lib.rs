@@ -61,6 +61,28 @@ extern "C" fn e2e_record_log(
     LOG.lock().unwrap_or_else(|p| p.into_inner()).push(record);
 }
 
+/// The capturing logger of FMI 3.0 instances (`fmi3LogMessageCallback`, not variadic): records
+/// land beside the FMI 2.0 ones, told apart by `env` (the `instanceEnvironment`; FMI 3.0 passes
+/// no instance name).
+///
+/// # Safety
+/// `category` and `message` are NULL or NUL-terminated C strings (an FMU calls it so).
+pub unsafe extern "C" fn record_log3(
+    env: fmi3_sys::fmi3InstanceEnvironment,
+    status: fmi3_sys::fmi3Status,
+    category: fmi3_sys::fmi3String,
+    message: fmi3_sys::fmi3String,
+) {
+    let record = LogRecord {
+        env: env as usize,
+        instance: String::new(),
+        status,
+        category: lossy(category),
+        message: lossy(message),
+    };
+    LOG.lock().unwrap_or_else(|p| p.into_inner()).push(record);
+}
+
 /// Callbacks with the capturing logger and `env` as the component environment.
 pub fn callbacks(env: usize) -> fmi2CallbackFunctions {
     fmi2CallbackFunctions {
@@ -117,6 +139,24 @@ pub fn system_ssp() -> PathBuf {
         "HESS_SSP",
         "target/fmu/HessSystem.ssp",
         "cargo xtask package-ssp",
+    )
+}
+
+/// The FMI 3.0 archives of the plant and the controller (`HESS_FMU3`, `HESS_CONTROLLER_FMU3`,
+/// default `target/fmu/fmi3/`); panics with the fix if one is missing.
+pub fn plant_fmu3() -> PathBuf {
+    packaged(
+        "HESS_FMU3",
+        "target/fmu/fmi3/HessPlant.fmu",
+        "cargo xtask package-fmi3 (after the FMI 2.0 FMUs)",
+    )
+}
+
+pub fn controller_fmu3() -> PathBuf {
+    packaged(
+        "HESS_CONTROLLER_FMU3",
+        "target/fmu/fmi3/HessController.fmu",
+        "cargo xtask package-fmi3 (after the FMI 2.0 FMUs)",
     )
 }
 

@@ -3,10 +3,10 @@
 //!   small: no versioned glibc symbol above 2.17 (what the dynamic loader checks against the
 //!   system's glibc), no shared library outside the base system, no debug sections (they stay in
 //!   `target/fmu/HessPlant.so.debug`), at most 1 MiB;
-//! - win64 (both FMUs, a PE32+ DLL): x86_64, every FMI 2.0 CS function exported, only system DLLs
+//! - win64 (both FMUs, a PE32+ DLL): x86_64, every FMI 2.0 and FMI 3.0 CS function exported, only system DLLs
 //!   of Windows 7 imported (not `bcryptprimitives.dll`, Windows 10's), no debug sections;
 //! - darwin64 (both FMUs): one universal binary with exactly an x86_64 and an arm64 slice, each
-//!   exporting every FMI 2.0 CS function, linking only libSystem (and libiconv, libcharset: in
+//!   exporting every FMI 2.0 and FMI 3.0 CS function, linking only libSystem (and libiconv, libcharset: in
 //!   every macOS), for macOS 11 or older, with no
 //!   debug sections and a valid ad-hoc code signature (arm64 macOS loads no code without one;
 //!   every page hash is recomputed).
@@ -22,7 +22,7 @@ use object::read::elf::{Dyn as _, ElfFile64};
 use object::read::macho::MachOFile64;
 use object::read::pe::PeFile64;
 use object::{Architecture, Endianness, Object, ObjectSection, elf};
-use orchestrator::fmi::library::FMI2_CS_SYMBOLS;
+use orchestrator::fmi::library::{fmi2, fmi3};
 use sha2::{Digest, Sha256};
 
 const GLIBC_BASELINE: [u32; 2] = [2, 17];
@@ -388,10 +388,16 @@ fn read_macho_facts(data: &[u8]) -> Result<CrossFacts, String> {
     Ok(facts)
 }
 
-fn missing_exports(exports: &[String]) -> Vec<&'static str> {
-    FMI2_CS_SYMBOLS
+/// The FMI 2.0 and FMI 3.0 functions an importer resolves (each binary serves both archives).
+fn required_symbols() -> impl Iterator<Item = &'static str> {
+    fmi2::REQUIRED_SYMBOLS
         .iter()
+        .chain(fmi3::REQUIRED_SYMBOLS)
         .copied()
+}
+
+fn missing_exports(exports: &[String]) -> Vec<&'static str> {
+    required_symbols()
         .filter(|s| !exports.iter().any(|e| e == s))
         .collect()
 }
@@ -557,7 +563,7 @@ fn plant_fmu_with_three_platforms_is_under_2_mb() {
 
 #[test]
 fn each_cross_check_rejects_what_it_should() {
-    let all: Vec<String> = FMI2_CS_SYMBOLS.iter().map(|s| s.to_string()).collect();
+    let all: Vec<String> = required_symbols().map(str::to_string).collect();
     let pe = CrossFacts {
         arches: vec![Architecture::X86_64],
         exports: vec![all.clone()],

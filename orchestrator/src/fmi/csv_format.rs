@@ -5,6 +5,67 @@
 
 use std::fmt::Write as _;
 
+/// Python's `format(x, '.16g')`, which `fmpy.util.write_csv` uses for array cells: 16
+/// significant digits (correctly rounded), trailing zeros dropped, scientific notation when
+/// the decimal exponent is < -4 or >= 16 (`1e-05`, `1.5e+16`), `0`, `-0`, `inf`, `nan`.
+pub fn push_g16(out: &mut String, x: f64) {
+    if x.is_nan() {
+        out.push_str("nan");
+        return;
+    }
+    if x.is_infinite() {
+        out.push_str(if x > 0.0 { "inf" } else { "-inf" });
+        return;
+    }
+    if x == 0.0 {
+        out.push_str(if x.is_sign_negative() { "-0" } else { "0" });
+        return;
+    }
+    // `{:.15e}`: 16 significant digits, correctly rounded, as "d.ddddddddddddddde<exp>".
+    let text = format!("{x:.15e}");
+    let (negative, text) = match text.strip_prefix('-') {
+        Some(t) => (true, t),
+        None => (false, text.as_str()),
+    };
+    let (mantissa, exponent) = text.split_once('e').expect("{:e} has an exponent");
+    let exponent: i32 = exponent.parse().expect("{:e}'s exponent is an integer");
+    let digits: String = mantissa.chars().filter(char::is_ascii_digit).collect();
+    let digits = digits.trim_end_matches('0');
+    let digits = if digits.is_empty() { "0" } else { digits };
+    if negative {
+        out.push('-');
+    }
+    if (-4..16).contains(&exponent) {
+        if exponent < 0 {
+            out.push_str("0.");
+            out.extend(std::iter::repeat_n('0', (-exponent - 1) as usize));
+            out.push_str(digits);
+        } else {
+            let int_len = exponent as usize + 1;
+            if digits.len() <= int_len {
+                out.push_str(digits);
+                out.extend(std::iter::repeat_n('0', int_len - digits.len()));
+            } else {
+                out.push_str(&digits[..int_len]);
+                out.push('.');
+                out.push_str(&digits[int_len..]);
+            }
+        }
+        return;
+    }
+    out.push_str(&digits[..1]);
+    if digits.len() > 1 {
+        out.push('.');
+        out.push_str(&digits[1..]);
+    }
+    let _ = write!(
+        out,
+        "e{}{:02}",
+        if exponent < 0 { '-' } else { '+' },
+        exponent.abs()
+    );
+}
+
 /// Python's `repr(float)`: shortest round-trip digits; scientific notation when the decimal
 /// exponent is < -4 or >= 16 (`1e-05`, `1e+16`), otherwise positional with at least one
 /// fractional digit (`1.0`, `0.0001`).
@@ -107,7 +168,29 @@ pub fn python_bool(b: bool) -> &'static str {
 
 #[cfg(test)]
 mod tests {
-    use super::python_float;
+    use super::{push_g16, python_float};
+
+    #[test]
+    fn g16_matches_pythons_format() {
+        // Printed by Python: format(x, '.16g').
+        let cases: [(f64, &str); 10] = [
+            (0.1 + 0.2, "0.3"),
+            (1e-5, "1e-05"),
+            (123456789012345678.0, "1.234567890123457e+17"),
+            (-2.5e-300, "-2.5e-300"),
+            (1.0 / 3.0, "0.3333333333333333"),
+            (100.0, "100"),
+            (1e16, "1e+16"),
+            (0.0001, "0.0001"),
+            (-0.0, "-0"),
+            (0.07699999999999999, "0.07699999999999999"),
+        ];
+        for (x, expected) in cases {
+            let mut out = String::new();
+            push_g16(&mut out, x);
+            assert_eq!(out, expected, "{x:?}");
+        }
+    }
 
     /// The layout from Rust's own shortest `{:e}` (the implementation before the ryu one): the
     /// oracle for the layout. Its digits differ from Python's on exact ties of the last digit

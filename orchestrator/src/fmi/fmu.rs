@@ -35,7 +35,7 @@ impl Fmu {
     pub fn open(path: impl AsRef<Path>) -> Result<Self, FmuError> {
         let files = archive::extract(path.as_ref())?;
         let model = read_model_description(files.root())?;
-        let library = Library::load(files.root(), &model.co_simulation.model_identifier)?;
+        let library = Library::load(files.root(), &model)?;
         Ok(Self {
             files: Arc::new(files),
             model: Arc::new(model),

@@ -17,7 +17,9 @@ use std::path::Path;
 use thiserror::Error;
 
 use super::instance::{Instance, InstanceError};
-use super::model_description::{Causality, ModelDescription, ValueType, Variability};
+use super::model_description::{
+    Causality, FmiVersion, ModelDescription, Storage, ValueType, Variability, storage_of,
+};
 
 #[derive(Debug, Error)]
 pub enum InputError {
@@ -207,6 +209,7 @@ pub struct InputSchedule {
     continuous: Vec<Driven>,
     /// Per type, in order of first appearance (fmpy sets each type with one call).
     discrete: Vec<(ValueType, Vec<Driven>)>,
+    fmi: FmiVersion,
     /// Sorted event times, ending with +inf.
     events: Vec<f64>,
     /// Inputs of the model that have no column (fmpy prints a warning for each).
@@ -217,7 +220,9 @@ pub struct InputSchedule {
 }
 
 impl InputSchedule {
-    pub fn new(model: &ModelDescription, table: &InputTable) -> Self {
+    /// The schedule of `table`'s columns; `Err` with the name and type of the first driven
+    /// variable whose type the importer does not write (FMI 3.0 Float32, Int8, …).
+    pub fn new(model: &ModelDescription, table: &InputTable) -> Result<Self, (String, ValueType)> {
         let mut continuous = Vec::new();
         let mut discrete: Vec<(ValueType, Vec<Driven>)> = Vec::new();
         let mut missing_inputs = Vec::new();
@@ -236,10 +241,14 @@ impl InputSchedule {
                 values: values.to_vec(),
             };
             let is_discrete = matches!(v.variability, Variability::Discrete | Variability::Tunable);
-            if v.value_type == ValueType::Real && !is_discrete {
+            let storage = model.storage(v);
+            if storage == Storage::Unsupported {
+                return Err((v.name.clone(), v.value_type));
+            }
+            if storage == Storage::Float64 && !is_discrete {
                 continuous.push(driven);
             } else {
-                // fmpy sets Enumeration with fmi2SetInteger but as its own group.
+                // fmpy sets Enumeration with fmi2SetInteger (fmi3SetInt64) but as its own group.
                 match discrete.iter_mut().find(|(t, _)| *t == v.value_type) {
                     Some((_, list)) => list.push(driven),
                     None => discrete.push((v.value_type, vec![driven])),
@@ -247,15 +256,16 @@ impl InputSchedule {
             }
         }
         let events = find_events(model, table);
-        Self {
+        Ok(Self {
             time: table.time.clone(),
             continuous,
             discrete,
+            fmi: model.fmi,
             events,
             missing_inputs,
             real_buffer: Vec::new(),
             vr_buffer: Vec::new(),
-        }
+        })
     }
 
     /// First input event strictly after `time` (not within `isclose`), or +inf.
@@ -294,19 +304,28 @@ impl InputSchedule {
                 .iter()
                 .map(|d| interpolate_discrete(&self.time, &d.values, time, after_event))
                 .collect();
-            match value_type {
-                ValueType::Real => instance.set_real(&vrs, &values)?,
-                ValueType::Integer | ValueType::Enumeration => {
+            match storage_of(*value_type, self.fmi) {
+                Storage::Float64 => instance.set_real(&vrs, &values)?,
+                Storage::Int32 => {
                     let ints: Vec<i32> = values.iter().map(|&x| x as i32).collect();
                     instance.set_integer(&vrs, &ints)?
                 }
-                ValueType::Boolean => {
-                    // NumPy casts the float column to C int (truncation), then nonzero is true.
-                    let bools: Vec<bool> = values.iter().map(|&x| x as i32 != 0).collect();
+                Storage::Int64 => {
+                    let ints: Vec<i64> = values.iter().map(|&x| x as i64).collect();
+                    instance.set_int64(&vrs, &ints)?
+                }
+                Storage::Boolean => {
+                    let bools: Vec<bool> = match self.fmi {
+                        // NumPy casts the float column to C int (truncation), then nonzero.
+                        FmiVersion::Fmi2 => values.iter().map(|&x| x as i32 != 0).collect(),
+                        // fmi3Boolean is C bool: NumPy's float-to-bool is `x != 0` (NaN too).
+                        FmiVersion::Fmi3 => values.iter().map(|&x| x != 0.0).collect(),
+                    };
                     instance.set_boolean(&vrs, &bools)?
                 }
-                // fmpy has no String setter for inputs (a table of floats cannot hold text).
-                ValueType::String => continue,
+                // fmpy has no String setter for inputs (a table of floats cannot hold text);
+                // unsupported types were refused by `new`.
+                Storage::String | Storage::Unsupported => continue,
             };
         }
         Ok(())

@@ -1,6 +1,7 @@
-//! Rust half of the FMI logger bridge: `logger.c` formats the variadic message and calls
-//! [`hess_fmi2_log_forward`], which emits a `tracing` event and keeps the most recent messages
-//! of the instance for error reports.
+//! The FMU loggers, forwarded to `tracing`, with the most recent messages of each instance kept
+//! for error reports. FMI 2.0's logger is variadic: `logger.c` formats the message and calls
+//! [`hess_fmi2_log_forward`]. FMI 3.0's `fmi3LogMessageCallback` is not, so
+//! [`log_message_fmi3`] is a plain Rust `extern "C"` function.
 //!
 //! No global state: the FMU passes `componentEnvironment` back on every call, and the importer
 //! sets it to the instance's [`LogSink`] (boxed, so its address is stable for the instance's life).
@@ -10,7 +11,9 @@ use std::ffi::{CStr, c_char, c_void};
 use std::sync::Mutex;
 
 use fmi2_sys::{fmi2CallbackFunctions, fmi2ComponentEnvironment, fmi2Status, fmi2String};
+use fmi3_sys::{fmi3InstanceEnvironment, fmi3Status, fmi3String};
 
+use super::model_description::FmiVersion;
 use super::status::Status;
 
 /// How many messages an instance keeps (a chatty FMU must not grow memory without bound).
@@ -41,13 +44,16 @@ pub struct LogMessage {
 #[derive(Debug)]
 pub struct LogSink {
     instance_name: String,
+    /// Status names in reports: `fmi2Error` or `fmi3Error`.
+    fmi3: bool,
     messages: Mutex<VecDeque<LogMessage>>,
 }
 
 impl LogSink {
-    pub fn new(instance_name: &str) -> Self {
+    pub fn new(instance_name: &str, fmi: FmiVersion) -> Self {
         Self {
             instance_name: instance_name.to_owned(),
+            fmi3: fmi == FmiVersion::Fmi3,
             messages: Mutex::new(VecDeque::new()),
         }
     }
@@ -76,9 +82,23 @@ impl LogSink {
         self.messages()
             .iter()
             .filter(|m| m.status != Status::Ok)
-            .map(|m| format!("[{} {}] {}", m.status, m.category, m.message))
+            .map(|m| {
+                let status = m.status.as_str();
+                let status = if self.fmi3 {
+                    status.replacen("fmi2", "fmi3", 1)
+                } else {
+                    status.to_owned()
+                };
+                format!("[{status} {}] {}", m.category, m.message)
+            })
             .collect::<Vec<_>>()
             .join("; ")
+    }
+
+    /// This sink as the instance environment FMI 3.0 hands back to [`log_message_fmi3`]. The
+    /// sink must stay at this address (boxed) until after `fmi3FreeInstance`.
+    pub fn environment(&self) -> *mut c_void {
+        (self as *const Self).cast_mut().cast()
     }
 
     /// The callback struct to hand to `fmi2Instantiate`, pointing back at this sink. The sink
@@ -121,27 +141,71 @@ pub unsafe extern "C" fn hess_fmi2_log_forward(
         // SAFETY: pointers come from the FMU per the logger's contract; `text` checks for null.
         let (instance, category, message) =
             unsafe { (text(instance_name), text(category), text(message)) };
-        let status = Status::from_raw(status).unwrap_or(Status::Error);
-        match status {
-            Status::Ok | Status::Pending => {
-                tracing::debug!(target: "fmu", instance, category, "{message}")
-            }
-            Status::Warning | Status::Discard => {
-                tracing::warn!(target: "fmu", instance, category, %status, "{message}")
-            }
-            Status::Error | Status::Fatal => {
-                tracing::error!(target: "fmu", instance, category, %status, "{message}")
-            }
-        }
-        if !env.is_null() {
-            // SAFETY: the importer sets componentEnvironment to a LogSink that outlives the
-            // instance (it is freed after fmi2FreeInstance). Only `&self` methods are used.
-            let sink = unsafe { &*(env as *const LogSink) };
-            sink.push(LogMessage {
-                status,
-                category,
-                message,
-            });
-        }
+        // SAFETY: as this function's contract.
+        unsafe { forward(env, instance, status, category, message) };
     });
+}
+
+/// The FMI 3.0 logger (`fmi3LogMessageCallback`); the instance name is the sink's. Never
+/// unwinds into C.
+///
+/// # Safety
+/// As [`hess_fmi2_log_forward`]: strings null or NUL-terminated, `env` null or a live sink.
+pub unsafe extern "C" fn log_message_fmi3(
+    env: fmi3InstanceEnvironment,
+    status: fmi3Status,
+    category: fmi3String,
+    message: fmi3String,
+) {
+    let _ = std::panic::catch_unwind(|| {
+        // SAFETY: pointers come from the FMU per the logger's contract; `text` checks for null.
+        let (category, message) = unsafe { (text(category), text(message)) };
+        let instance = if env.is_null() {
+            String::new()
+        } else {
+            // SAFETY: the importer sets the environment to a LogSink that outlives the instance.
+            unsafe { &*(env as *const LogSink) }
+                .instance_name()
+                .to_owned()
+        };
+        // FMI 3.0 has no Pending (5): out of range like any other bad code.
+        let status = if status <= 4 { status } else { u32::MAX };
+        // SAFETY: as this function's contract.
+        unsafe { forward(env, instance, status, category, message) };
+    });
+}
+
+/// Emit a `tracing` event and keep the message in the sink `env` points at (if not null).
+///
+/// # Safety
+/// `env` is null or points at a live [`LogSink`].
+unsafe fn forward(
+    env: *mut c_void,
+    instance: String,
+    status: u32,
+    category: String,
+    message: String,
+) {
+    let status = Status::from_raw(status).unwrap_or(Status::Error);
+    match status {
+        Status::Ok | Status::Pending => {
+            tracing::debug!(target: "fmu", instance, category, "{message}")
+        }
+        Status::Warning | Status::Discard => {
+            tracing::warn!(target: "fmu", instance, category, %status, "{message}")
+        }
+        Status::Error | Status::Fatal => {
+            tracing::error!(target: "fmu", instance, category, %status, "{message}")
+        }
+    }
+    if !env.is_null() {
+        // SAFETY: the importer sets componentEnvironment to a LogSink that outlives the
+        // instance (it is freed after fmi2FreeInstance). Only `&self` methods are used.
+        let sink = unsafe { &*(env as *const LogSink) };
+        sink.push(LogMessage {
+            status,
+            category,
+            message,
+        });
+    }
 }

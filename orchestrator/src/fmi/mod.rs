@@ -1,12 +1,18 @@
-//! General FMI 2.0 Co-Simulation importer (independent of the plant's code).
+//! General FMI 2.0 and FMI 3.0 Co-Simulation importer (independent of the plant's code).
+//!
+//! One set of types serves both versions: the model description says its version
+//! ([`ModelDescription::fmi`]), and the version-specific code lives in `fmi2`/`fmi3` modules
+//! (`model_description::{fmi2,fmi3}`, [`library::fmi2`]/[`library::fmi3`],
+//! `instance::{fmi2,fmi3}` behind one trait), so archive handling, rules, the instance's state
+//! tracking, `hess simulate` and the closed loop are written once.
 //!
 //! | module | what it is |
 //! |---|---|
 //! | [`archive`] | unpack a `.fmu` into a private temporary folder (refusing escaping entries) |
-//! | [`model_description`] | `modelDescription.xml` → typed structs, checked against the standard |
-//! | [`library`] | `dlopen` the binary, resolve every FMI 2.0 CS function up front |
-//! | [`instance`] | safe instance API: set/get, `do_step`, FMU state, `Drop` frees |
-//! | [`logger`] | the variadic FMI logger (C, `logger.c`) forwarded to `tracing` |
+//! | [`model_description`] | `modelDescription.xml` (FMI 2.0 or 3.0) → typed structs, checked against the standard |
+//! | [`library`] | `dlopen` the binary of the version's platform folder, resolve its CS functions up front |
+//! | [`instance`] | safe instance API for both versions: set/get, `do_step`, FMU state, `Drop` frees |
+//! | [`logger`] | the FMU loggers forwarded to `tracing` (FMI 2.0's variadic one in C, `logger.c`) |
 //! | [`input`] | input table (CSV) with fmpy's interpolation rules |
 //! | [`simulate`] | `hess simulate`: fmpy's co-simulation loop, sample for sample |
 //! | [`csv_format`] | result CSV in fmpy's format (Python float repr) |
@@ -15,14 +21,16 @@
 //! Closed-loop use: [`Fmu::open`] → [`Fmu::instantiate`] → `setup_experiment` /
 //! `enter_initialization_mode` / `exit_initialization_mode` → per step `set_real(&input_vrs, ..)`,
 //! `do_step(t, h)`, `get_real(&output_vrs, ..)`, with value references looked up once by name
-//! ([`Instance::value_reference`]).
+//! ([`Instance::value_reference`]). The same calls run an FMI 3.0 FMU: `set_real` is
+//! `fmi3SetFloat64`, `set_integer` `fmi3SetInt32`, and the experiment of `setup_experiment` is
+//! handed to `fmi3EnterInitializationMode`.
 //!
 //! # Untrusted FMUs: what is checked, and what cannot be
 //!
 //! Everything read from the file is checked before use: zip entry names (no `..`, absolute
 //! paths, drive letters, backslashes or links), declared and actually inflated sizes (capped, so a
 //! zip bomb is refused while extracting), the model description (parsed in time linear in its
-//! size and depth, every FMI 2.0 rule the importer relies on checked, `modelIdentifier` a C
+//! size and depth, every FMI 2.0/3.0 rule the importer relies on checked, `modelIdentifier` a C
 //! identifier so it cannot point outside the FMU, settable aliases refused), and every symbol of
 //! the binary (resolved up front). Each refusal is an error naming the file and the rule.
 //!
@@ -46,6 +54,8 @@ pub mod ssp;
 pub mod status;
 
 pub use fmu::{Fmu, FmuError};
-pub use instance::{FmuState, Instance, InstanceError, Value};
-pub use model_description::{ModelDescription, ModelDescriptionError, ScalarVariable, ValueType};
+pub use instance::{FmuState, Instance, InstanceError, StepInfo, Value};
+pub use model_description::{
+    FmiVersion, ModelDescription, ModelDescriptionError, ScalarVariable, Storage, ValueType,
+};
 pub use status::{Status, StatusKind};

@@ -1,22 +1,32 @@
-//! `hess simulate`: fmpy's Co-Simulation loop (`fmpy.simulation.simulateCS`, FMI 2.0 branch,
-//! fmpy 0.3.x) re-implemented step for step, so both produce the same table:
+//! `hess simulate`: fmpy's Co-Simulation loop (`fmpy.simulation.simulateCS`, FMI 2.0 and FMI 3.0
+//! branches, fmpy 0.3.32) re-implemented step for step, so both produce the same table:
 //!
 //! 1. times: start/stop from the options, else `DefaultExperiment`, else 0 and start + 1;
-//!    output interval from the option, else `DefaultExperiment.stepSize` doubled while it gives
-//!    more than 1000 steps, else fmpy's `auto_interval(stop - start)`;
-//! 2. `fmi2SetupExperiment(tolerance from DefaultExperiment, start, stop)`; start values that
-//!    are settable in *Instantiated*; `fmi2EnterInitializationMode`; the remaining start values
-//!    settable in *Initialization*; inputs at t0 (no jump rule); `fmi2ExitInitializationMode`;
-//!    start values that could not be set are an error;
+//!    output interval from the option, else `CoSimulation.fixedInternalStepSize` (FMI 3.0) or
+//!    `DefaultExperiment.stepSize`, doubled while it gives more than 1000 steps, else fmpy's
+//!    `auto_interval(stop - start)`;
+//! 2. FMI 2.0: `fmi2SetupExperiment(tolerance from DefaultExperiment, start, stop)`; start
+//!    values that are settable in *Instantiated*; `fmi2EnterInitializationMode`. FMI 3.0: the
+//!    start values settable in *Instantiated*, then `fmi3EnterInitializationMode(tolerance,
+//!    start, stop)`. Both: the remaining start values settable in *Initialization*; inputs at
+//!    t0 (no jump rule); `ExitInitializationMode`; start values that could not be set are an
+//!    error;
 //! 3. record at t0; then per step: next point `t0 + (k+1)·h` (multiplied, not accumulated),
 //!    pulled in to an input event before it or to the stop time (if the FMU can handle a
-//!    variable step size); inputs at the *current* time with the jump rule; `fmi2DoStep`;
-//!    record at the new time; k advances when the regular point was reached;
-//! 4. `fmi2Terminate`.
+//!    variable step size); inputs at the *current* time with the jump rule; `DoStep`; record
+//!    at the new time (FMI 3.0: then stop if the FMU asked to terminate); k advances when the
+//!    regular point was reached;
+//! 4. `Terminate`.
 //!
-//! Deviations (documented, never silent): an fmi2Error/Fatal stops the run with the status and
-//! time but returns the samples recorded so far (fmpy raises and loses them); an fmi2Discard
-//! without the FMU asking to terminate stops the run too (fmpy would retry the same step).
+//! Recorded columns are grouped by C type as fmpy's `Recorder` does (FMI 3.0: Float64, Int32,
+//! Int64 with Enumeration, Boolean); arrays of one element are written as fmpy writes arrays
+//! (`'{:.16g}'`).
+//!
+//! Deviations (documented, never silent): an Error/Fatal stops the run with the status and
+//! time but returns the samples recorded so far (fmpy raises and loses them); a Discard
+//! without the FMU asking to terminate stops the run too (fmpy 2.0 would retry the same step,
+//! fmpy 3.0 raises). Types fmpy records but this importer does not read (Float32, Int8, …)
+//! are refused with an error naming the variable.
 
 use std::fmt::Write as _;
 use std::io::Write;
@@ -24,12 +34,12 @@ use std::path::Path;
 
 use thiserror::Error;
 
-use super::csv_format::{push_python_float, python_bool, quoted};
+use super::csv_format::{push_g16, push_python_float, python_bool, quoted};
 use super::fmu::{Fmu, FmuError};
 use super::input::{InputSchedule, InputTable, isclose};
 use super::instance::{Instance, InstanceError, Value};
 use super::model_description::{
-    Causality, Initial, ModelDescription, ScalarVariable, ValueType, Variability,
+    Causality, FmiVersion, Initial, ModelDescription, ScalarVariable, Storage, Variability,
 };
 use super::status::{Status, StatusKind};
 
@@ -63,6 +73,14 @@ pub enum SimulateError {
     Discarded { time: f64 },
     #[error("cannot write {path}: {message}")]
     Write { path: String, message: String },
+    #[error(
+        "variable \"{name}\" is {value_type}, which this importer does not read or write (FMI 3.0: Float64, Int32, Int64, Boolean, String, Enumeration)"
+    )]
+    UnsupportedType { name: String, value_type: String },
+    #[error(
+        "the simulation stopped at t = {time}: fmi3DoStep returned early, which the importer does not allow (earlyReturnAllowed = false)"
+    )]
+    EarlyReturn { time: f64 },
 }
 
 /// What the user asked for; `None` means "as fmpy decides".
@@ -115,9 +133,14 @@ pub fn resolve_experiment(model: &ModelDescription, options: &SimulationOptions)
         .stop_time
         .or(default.stop_time)
         .unwrap_or(start_time + 1.0);
+    // fmpy prefers the FMU's fixed internal step (FMI 3.0 only) to the default experiment's.
+    let default_step = model
+        .co_simulation
+        .fixed_internal_step_size
+        .or(default.step_size);
     let output_interval = match options.output_interval {
         Some(h) => h,
-        None => match default.step_size {
+        None => match default_step {
             Some(mut h) => {
                 while (stop_time - start_time) / h > 1000.0 {
                     h *= 2.0;
@@ -161,39 +184,67 @@ pub fn default_output_names(model: &ModelDescription) -> Vec<String> {
         .collect()
 }
 
-/// Recorded columns grouped by type as fmpy's `Recorder` does: Real, then Integer (with
-/// Enumeration), then Boolean, each in model order; String variables are not recorded.
+/// One recorded variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    pub name: String,
+    pub value_reference: u32,
+    /// An FMI 3.0 array (of one element): fmpy writes it as `'{:.16g}'`, not `str()`.
+    pub array: bool,
+}
+
+/// Recorded columns grouped by type as fmpy's `Recorder` does: Real/Float64, then
+/// Integer/Int32 (with FMI 2.0 Enumeration), then Int64 (with FMI 3.0 Enumeration), then
+/// Boolean, each in model order; String variables are not recorded.
 #[derive(Debug, Clone, Default)]
 pub struct Columns {
-    pub real: Vec<(String, u32)>,
-    pub integer: Vec<(String, u32)>,
-    pub boolean: Vec<(String, u32)>,
+    pub real: Vec<Column>,
+    pub integer: Vec<Column>,
+    pub int64: Vec<Column>,
+    pub boolean: Vec<Column>,
 }
 
 impl Columns {
-    pub fn new(model: &ModelDescription, names: &[String]) -> Self {
+    pub fn new(model: &ModelDescription, names: &[String]) -> Result<Self, SimulateError> {
         let mut columns = Self::default();
         for v in &model.variables {
             if v.name == "time" || !names.contains(&v.name) {
                 continue;
             }
-            let entry = (v.name.clone(), v.value_reference);
-            match v.value_type {
-                ValueType::Real => columns.real.push(entry),
-                ValueType::Integer | ValueType::Enumeration => columns.integer.push(entry),
-                ValueType::Boolean => columns.boolean.push(entry),
-                ValueType::String => {}
+            let column = Column {
+                name: v.name.clone(),
+                value_reference: v.value_reference,
+                array: !v.dimensions.is_empty(),
+            };
+            match model.storage(v) {
+                Storage::Float64 => columns.real.push(column),
+                Storage::Int32 => columns.integer.push(column),
+                Storage::Int64 => columns.int64.push(column),
+                Storage::Boolean => columns.boolean.push(column),
+                Storage::String => {}
+                Storage::Unsupported => return Err(unsupported(v)),
             }
         }
-        columns
+        Ok(columns)
     }
 
-    pub fn names(&self) -> impl Iterator<Item = &str> {
+    fn all(&self) -> impl Iterator<Item = &Column> {
         self.real
             .iter()
             .chain(&self.integer)
+            .chain(&self.int64)
             .chain(&self.boolean)
-            .map(|(n, _)| n.as_str())
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.all().map(|c| c.name.as_str())
+    }
+}
+
+fn unsupported(v: &ScalarVariable) -> SimulateError {
+    SimulateError::UnsupportedType {
+        name: v.name.clone(),
+        value_type: v.value_type.to_string(),
     }
 }
 
@@ -203,6 +254,7 @@ pub struct Sample {
     pub time: f64,
     pub real: Vec<f64>,
     pub integer: Vec<i32>,
+    pub int64: Vec<i64>,
     pub boolean: Vec<bool>,
 }
 
@@ -223,20 +275,34 @@ impl SimulationResult {
             .map(quoted)
             .collect();
         writeln!(out, "{}", header.join(","))?;
+        let c = &self.columns;
         let mut line = String::new();
         for s in &self.samples {
             line.clear();
             push_python_float(&mut line, s.time);
-            for &x in &s.real {
+            for (&x, column) in s.real.iter().zip(&c.real) {
                 line.push(',');
-                push_python_float(&mut line, x);
+                if column.array {
+                    push_g16(&mut line, x);
+                } else {
+                    push_python_float(&mut line, x);
+                }
             }
+            // `'{:.16g}'` of an integer is its decimal text, as `str()`.
             for &x in &s.integer {
                 let _ = write!(line, ",{x}");
             }
-            for &x in &s.boolean {
+            for &x in &s.int64 {
+                let _ = write!(line, ",{x}");
+            }
+            for (&x, column) in s.boolean.iter().zip(&c.boolean) {
                 line.push(',');
-                line.push_str(python_bool(x));
+                // `'{:.16g}'` of a NumPy bool is 1 or 0.
+                line.push_str(match (column.array, x) {
+                    (true, true) => "1",
+                    (true, false) => "0",
+                    (false, x) => python_bool(x),
+                });
             }
             line.push('\n');
             out.write_all(line.as_bytes())?;
@@ -279,24 +345,48 @@ fn settable_in_initialization_mode(v: &ScalarVariable) -> bool {
         || (v.variability != Variability::Constant && v.initial == Some(Initial::Exact))
 }
 
-/// Convert `text` as fmpy does (`float()`, `int()`, "true"/"false", `str()`).
-fn parse_start_value(v: &ScalarVariable, text: &str) -> Result<Value, SimulateError> {
+/// Convert `text` as fmpy does (`float()`, `int()`, "true"/"false", `str()`); an array (of
+/// one element) takes a whitespace-separated list with exactly that many items.
+fn parse_start_value(
+    model: &ModelDescription,
+    v: &ScalarVariable,
+    text: &str,
+) -> Result<Value, SimulateError> {
     let error = |message: String| SimulateError::StartValue {
         name: v.name.clone(),
         message,
     };
-    Ok(match v.value_type {
-        ValueType::Real => Value::Real(
+    let storage = model.storage(v);
+    let text = if v.dimensions.is_empty() || storage == Storage::String {
+        text
+    } else {
+        let items: Vec<&str> = text.split_whitespace().collect();
+        if items.len() != 1 {
+            return Err(error(format!(
+                "The start value for variable \"{}\" must have 1 elements but has {}.",
+                v.name,
+                items.len()
+            )));
+        }
+        items[0]
+    };
+    Ok(match storage {
+        Storage::Float64 => Value::Real(
             text.trim()
                 .parse()
                 .map_err(|_| error(format!("\"{text}\" is not a number")))?,
         ),
-        ValueType::Integer | ValueType::Enumeration => Value::Integer(
+        Storage::Int32 => Value::Integer(
             text.trim()
                 .parse()
                 .map_err(|_| error(format!("\"{text}\" is not a 32-bit integer")))?,
         ),
-        ValueType::Boolean => match text.to_lowercase().as_str() {
+        Storage::Int64 => Value::Int64(
+            text.trim()
+                .parse()
+                .map_err(|_| error(format!("\"{text}\" is not a 64-bit integer")))?,
+        ),
+        Storage::Boolean => match text.to_lowercase().as_str() {
             "true" => Value::Boolean(true),
             "false" => Value::Boolean(false),
             _ => {
@@ -305,7 +395,8 @@ fn parse_start_value(v: &ScalarVariable, text: &str) -> Result<Value, SimulateEr
                 )));
             }
         },
-        ValueType::String => Value::String(text.to_owned()),
+        Storage::String => Value::String(text.to_owned()),
+        Storage::Unsupported => return Err(unsupported(v)),
     })
 }
 
@@ -324,7 +415,7 @@ fn apply_start_values(
             continue;
         }
         let (_, text) = pending.remove(position);
-        let value = parse_start_value(v, &text)?;
+        let value = parse_start_value(model, v, &text)?;
         instance.set_value(&v.name, &value)?;
     }
     Ok(())
@@ -335,16 +426,19 @@ struct Recorder {
     columns: Columns,
     real_vrs: Vec<u32>,
     integer_vrs: Vec<u32>,
+    int64_vrs: Vec<u32>,
     boolean_vrs: Vec<u32>,
     samples: Vec<Sample>,
 }
 
 impl Recorder {
     fn new(columns: Columns) -> Self {
+        let vrs = |list: &[Column]| list.iter().map(|c| c.value_reference).collect();
         Self {
-            real_vrs: columns.real.iter().map(|c| c.1).collect(),
-            integer_vrs: columns.integer.iter().map(|c| c.1).collect(),
-            boolean_vrs: columns.boolean.iter().map(|c| c.1).collect(),
+            real_vrs: vrs(&columns.real),
+            integer_vrs: vrs(&columns.integer),
+            int64_vrs: vrs(&columns.int64),
+            boolean_vrs: vrs(&columns.boolean),
             columns,
             samples: Vec::new(),
         }
@@ -355,6 +449,7 @@ impl Recorder {
             time,
             real: vec![0.0; self.real_vrs.len()],
             integer: vec![0; self.integer_vrs.len()],
+            int64: vec![0; self.int64_vrs.len()],
             boolean: vec![false; self.boolean_vrs.len()],
         };
         if !s.real.is_empty() {
@@ -363,12 +458,100 @@ impl Recorder {
         if !s.integer.is_empty() {
             instance.get_integer(&self.integer_vrs, &mut s.integer)?;
         }
+        if !s.int64.is_empty() {
+            instance.get_int64(&self.int64_vrs, &mut s.int64)?;
+        }
         if !s.boolean.is_empty() {
             instance.get_boolean(&self.boolean_vrs, &mut s.boolean)?;
         }
         self.samples.push(s);
         Ok(())
     }
+}
+
+/// What one communication step ended with.
+enum StepEnd {
+    /// Go on from this time.
+    Continue(f64),
+    /// Stop: the FMU asked to terminate (FMI 3.0, after recording), or a Discard ended the
+    /// run after recording the last successful time (FMI 2.0).
+    Terminated,
+    Failed(SimulateError),
+}
+
+/// FMI 2.0: `fmi2DoStep`; an fmi2Discard with `fmi2Terminated` records the last successful
+/// time and stops, as fmpy does.
+fn step_fmi2(
+    instance: &mut Instance,
+    recorder: &mut Recorder,
+    time: f64,
+    next_point: f64,
+) -> StepEnd {
+    match instance.do_step(time, next_point - time) {
+        Ok(Status::Discard) => {
+            let terminated = instance
+                .get_boolean_status(StatusKind::Terminated)
+                .unwrap_or(false);
+            if !terminated {
+                return StepEnd::Failed(SimulateError::Discarded { time });
+            }
+            if let Ok(last) = instance.get_real_status(StatusKind::LastSuccessfulTime)
+                && let Err(source) = recorder.sample(instance, last)
+            {
+                return StepEnd::Failed(SimulateError::Step { time: last, source });
+            }
+            StepEnd::Terminated
+        }
+        Ok(_) => StepEnd::Continue(next_point),
+        Err(source) => StepEnd::Failed(SimulateError::Step { time, source }),
+    }
+}
+
+/// FMI 3.0: `fmi3DoStep` (no event mode, early return not allowed, as fmpy's defaults).
+fn step_fmi3(
+    instance: &mut Instance,
+    time: f64,
+    next_point: f64,
+) -> Result<(f64, bool), SimulateError> {
+    match instance.do_step_info(time, next_point - time, true) {
+        Ok((Status::Discard, _)) => Err(SimulateError::Discarded { time }),
+        Ok((_, info)) if info.early_return => Err(SimulateError::EarlyReturn { time }),
+        Ok((_, info)) => Ok((next_point, info.terminate_simulation)),
+        Err(source) => Err(SimulateError::Step { time, source }),
+    }
+}
+
+/// Instantiate and initialise as fmpy does (module documentation, step 2).
+fn initialize(
+    fmu: &Fmu,
+    options: &SimulationOptions,
+    input: &mut Option<InputSchedule>,
+    experiment: &Experiment,
+) -> Result<Instance, SimulateError> {
+    let model = fmu.model_description();
+    let mut instance = fmu.instantiate(&model.co_simulation.model_identifier)?;
+    let mut pending = options.start_values.clone();
+    let time = experiment.start_time;
+    // FMI 3.0 makes no call here: the setup goes with fmi3EnterInitializationMode, which
+    // comes after the start values settable in Instantiated, as in fmpy.
+    instance.setup_experiment(experiment.tolerance, time, Some(experiment.stop_time))?;
+    apply_start_values(&mut instance, model, &mut pending, settable_in_instantiated)?;
+    instance.enter_initialization_mode()?;
+    apply_start_values(
+        &mut instance,
+        model,
+        &mut pending,
+        settable_in_initialization_mode,
+    )?;
+    if let Some(schedule) = input {
+        schedule.apply(&mut instance, time, false)?;
+    }
+    instance.exit_initialization_mode()?;
+    if !pending.is_empty() {
+        let names: Vec<&str> = pending.iter().map(|(n, _)| n.as_str()).collect();
+        return Err(SimulateError::StartValuesNotSet(names.join(", ")));
+    }
+    Ok(instance)
 }
 
 /// Simulate an opened FMU with fmpy's semantics (see the module documentation).
@@ -379,7 +562,7 @@ pub fn simulate(fmu: &Fmu, options: &SimulationOptions) -> Result<SimulationResu
         start_time,
         stop_time,
         output_interval: h,
-        tolerance,
+        ..
     } = experiment;
     if !(h > 0.0 && h.is_finite() && start_time.is_finite() && stop_time.is_finite()) {
         return Err(SimulateError::Experiment {
@@ -391,43 +574,29 @@ pub fn simulate(fmu: &Fmu, options: &SimulationOptions) -> Result<SimulationResu
     let can_vary_step = model
         .co_simulation
         .can_handle_variable_communication_step_size;
+    let names = options
+        .output_names
+        .clone()
+        .unwrap_or_else(|| default_output_names(model));
+    let mut recorder = Recorder::new(Columns::new(model, &names)?);
 
-    let mut instance = fmu.instantiate(&model.co_simulation.model_identifier)?;
-    let mut input = options
-        .input
-        .as_ref()
-        .map(|table| InputSchedule::new(model, table));
+    let mut input =
+        match &options.input {
+            Some(table) => Some(InputSchedule::new(model, table).map_err(
+                |(name, value_type)| SimulateError::UnsupportedType {
+                    name,
+                    value_type: value_type.to_string(),
+                },
+            )?),
+            None => None,
+        };
     if let Some(schedule) = &input {
         for name in &schedule.missing_inputs {
             tracing::warn!("missing input for variable \"{name}\"");
         }
     }
-
+    let mut instance = initialize(fmu, options, &mut input, &experiment)?;
     let mut time = start_time;
-    let mut pending = options.start_values.clone();
-    instance.setup_experiment(tolerance, time, Some(stop_time))?;
-    apply_start_values(&mut instance, model, &mut pending, settable_in_instantiated)?;
-    instance.enter_initialization_mode()?;
-    apply_start_values(
-        &mut instance,
-        model,
-        &mut pending,
-        settable_in_initialization_mode,
-    )?;
-    if let Some(schedule) = &mut input {
-        schedule.apply(&mut instance, time, false)?;
-    }
-    instance.exit_initialization_mode()?;
-    if !pending.is_empty() {
-        let names: Vec<&str> = pending.iter().map(|(n, _)| n.as_str()).collect();
-        return Err(SimulateError::StartValuesNotSet(names.join(", ")));
-    }
-
-    let names = options
-        .output_names
-        .clone()
-        .unwrap_or_else(|| default_output_names(model));
-    let mut recorder = Recorder::new(Columns::new(model, &names));
     recorder.sample(&mut instance, time)?;
 
     let mut n_steps: u64 = 0;
@@ -449,38 +618,36 @@ pub fn simulate(fmu: &Fmu, options: &SimulationOptions) -> Result<SimulationResu
                 break;
             }
         }
-        let step_size = next_point - time;
         if let Some(schedule) = &mut input
             && let Err(source) = schedule.apply(&mut instance, time, true)
         {
             error = Some(SimulateError::Step { time, source });
             break;
         }
-        match instance.do_step(time, step_size) {
-            Ok(Status::Discard) => {
-                let terminated = instance
-                    .get_boolean_status(StatusKind::Terminated)
-                    .unwrap_or(false);
-                if terminated {
-                    if let Ok(last) = instance.get_real_status(StatusKind::LastSuccessfulTime) {
-                        time = last;
-                        if let Err(source) = recorder.sample(&mut instance, time) {
-                            error = Some(SimulateError::Step { time, source });
-                        }
-                    }
-                } else {
-                    error = Some(SimulateError::Discarded { time });
+        let mut terminate = false;
+        let end = match model.fmi {
+            FmiVersion::Fmi2 => step_fmi2(&mut instance, &mut recorder, time, next_point),
+            FmiVersion::Fmi3 => match step_fmi3(&mut instance, time, next_point) {
+                Ok((t, asked)) => {
+                    terminate = asked;
+                    StepEnd::Continue(t)
                 }
-                break;
-            }
-            Ok(_) => time = next_point,
-            Err(source) => {
-                error = Some(SimulateError::Step { time, source });
+                Err(e) => StepEnd::Failed(e),
+            },
+        };
+        match end {
+            StepEnd::Continue(t) => time = t,
+            StepEnd::Terminated => break,
+            StepEnd::Failed(e) => {
+                error = Some(e);
                 break;
             }
         }
         if let Err(source) = recorder.sample(&mut instance, time) {
             error = Some(SimulateError::Step { time, source });
+            break;
+        }
+        if terminate {
             break;
         }
         if isclose(time, next_regular_point) {

@@ -1,15 +1,84 @@
 //! The FMU's shared library: `binaries/<platform>/<modelIdentifier>.<ext>` for the OS the
-//! importer runs on ([`PLATFORM_FOLDER`], [`BINARY_EXTENSION`]: `linux64`/`.so` on Linux,
-//! `win64`/`.dll` on Windows, `darwin64`/`.dylib` on macOS), opened with libloading, with every
-//! FMI 2.0 common and Co-Simulation function resolved up front as the bindgen function-pointer
-//! types of `fmi2-sys`. Resolving everything at load time turns a missing export into one clear
-//! error instead of a failure in the middle of a run.
+//! importer runs on and the FMU's FMI version ([`platform_folder`], [`BINARY_EXTENSION`]:
+//! FMI 2.0 `linux64`/`win64`/`darwin64`, FMI 3.0 `x86_64-linux`/`x86_64-windows`/
+//! `x86_64-darwin`/`aarch64-darwin`), opened with libloading, with every function of the
+//! version's common and Co-Simulation API resolved up front as the bindgen function-pointer
+//! types of `fmi2-sys` ([`fmi2`]) or `fmi3-sys` ([`fmi3`]). Resolving everything at load time
+//! turns a missing export into one clear error instead of a failure in the middle of a run.
 
 use std::path::{Path, PathBuf};
 
-use fmi2_sys::*;
 use libloading::Library as DlLibrary;
 use thiserror::Error;
+
+use super::model_description::{FmiVersion, ModelDescription};
+
+/// `T` for `Option<T>`: the bindgen typedefs are `Option<unsafe extern "C" fn(..)>`, and a
+/// resolved symbol is never null, so the table stores the bare function pointer.
+pub trait FnPointer {
+    type Bare: Copy;
+}
+impl<T: Copy> FnPointer for Option<T> {
+    type Bare = T;
+}
+
+/// The symbol `name` of `lib` as the bare function pointer `F`, if exported (and not null).
+///
+/// # Safety
+/// `F` must be the C signature the standard declares for `name` (of the bindgen typedef).
+unsafe fn symbol<F: Copy>(lib: &DlLibrary, name: &str) -> Option<F> {
+    let mut bytes = name.as_bytes().to_vec();
+    bytes.push(0);
+    // SAFETY: as the caller's.
+    let found = unsafe { lib.get::<Option<F>>(bytes.as_slice()) };
+    found.ok().and_then(|s| *s)
+}
+
+/// One version's table of functions: `required` symbols fail the load when missing,
+/// `optional` ones are `None` (the FMU declares whether it offers them).
+macro_rules! function_table {
+    (
+        version: $version:expr;
+        required { $($field:ident: $ty:ident = $symbol:literal,)* }
+        optional { $($ofield:ident: $oty:ident = $osymbol:literal,)* }
+    ) => {
+        /// The resolved common + Co-Simulation functions of one loaded binary.
+        #[allow(non_snake_case)]
+        #[derive(Clone, Copy)]
+        pub struct Functions {
+            $(pub $field: <$ty as super::FnPointer>::Bare,)*
+            $(pub $ofield: Option<<$oty as super::FnPointer>::Bare>,)*
+        }
+
+        /// Names of the symbols every binary must export, in the order of the headers.
+        pub const REQUIRED_SYMBOLS: &[&str] = &[$($symbol,)*];
+
+        fn resolve_all(
+            lib: &libloading::Library,
+            path: &std::path::Path,
+        ) -> Result<Functions, super::LibraryError> {
+            Ok(Functions {
+                $($field: {
+                    // SAFETY: the symbol is declared by the standard with exactly this C
+                    // signature (bindgen of the official header).
+                    match unsafe { super::symbol::<<$ty as super::FnPointer>::Bare>(lib, $symbol) } {
+                        Some(f) => f,
+                        None => return Err(super::LibraryError::MissingSymbol {
+                            path: path.to_owned(),
+                            version: $version,
+                            symbol: $symbol,
+                        }),
+                    }
+                },)*
+                // SAFETY: as above.
+                $($ofield: unsafe { super::symbol::<<$oty as super::FnPointer>::Bare>(lib, $osymbol) },)*
+            })
+        }
+    };
+}
+
+pub mod fmi2;
+pub mod fmi3;
 
 /// The FMI 2.0 platform folder under `binaries/` of the OS this importer runs on.
 #[cfg(windows)]
@@ -20,6 +89,27 @@ pub const PLATFORM_FOLDER: &str = "darwin64";
 /// The FMI 2.0 platform folder under `binaries/` of the OS this importer runs on.
 #[cfg(not(any(windows, target_os = "macos")))]
 pub const PLATFORM_FOLDER: &str = "linux64";
+
+/// The FMI 3.0 platform tuple (FMI 3.0 §2.5.1.1) of the machine this importer runs on.
+#[cfg(all(target_arch = "x86_64", windows))]
+pub const PLATFORM_TUPLE: &str = "x86_64-windows";
+/// The FMI 3.0 platform tuple (FMI 3.0 §2.5.1.1) of the machine this importer runs on.
+#[cfg(all(target_arch = "x86_64", target_os = "macos"))]
+pub const PLATFORM_TUPLE: &str = "x86_64-darwin";
+/// The FMI 3.0 platform tuple (FMI 3.0 §2.5.1.1) of the machine this importer runs on.
+#[cfg(all(target_arch = "aarch64", target_os = "macos"))]
+pub const PLATFORM_TUPLE: &str = "aarch64-darwin";
+/// The FMI 3.0 platform tuple (FMI 3.0 §2.5.1.1) of the machine this importer runs on.
+#[cfg(not(any(windows, target_os = "macos")))]
+pub const PLATFORM_TUPLE: &str = "x86_64-linux";
+
+/// The folder under `binaries/` that holds this machine's binary in an FMU of version `fmi`.
+pub fn platform_folder(fmi: FmiVersion) -> &'static str {
+    match fmi {
+        FmiVersion::Fmi2 => PLATFORM_FOLDER,
+        FmiVersion::Fmi3 => PLATFORM_TUPLE,
+    }
+}
 /// The shared library's extension on the OS this importer runs on.
 pub const BINARY_EXTENSION: &str = std::env::consts::DLL_EXTENSION;
 
@@ -34,85 +124,19 @@ pub enum LibraryError {
     },
     #[error("cannot load the FMU binary {path}: {message}")]
     Load { path: PathBuf, message: String },
-    #[error("the FMU binary {path} does not export the FMI 2.0 function {symbol}")]
-    MissingSymbol { path: PathBuf, symbol: &'static str },
+    #[error("the FMU binary {path} does not export the {version} function {symbol}")]
+    MissingSymbol {
+        path: PathBuf,
+        version: FmiVersion,
+        symbol: &'static str,
+    },
 }
 
-/// `T` for `Option<T>`: the bindgen typedefs are `Option<unsafe extern "C" fn(..)>`, and a
-/// resolved symbol is never null, so the table stores the bare function pointer.
-pub trait FnPointer {
-    type Bare: Copy;
-}
-impl<T: Copy> FnPointer for Option<T> {
-    type Bare = T;
-}
-
-macro_rules! function_table {
-    ($($field:ident: $ty:ident = $symbol:literal,)*) => {
-        /// Every FMI 2.0 common + Co-Simulation function of one loaded binary.
-        #[allow(non_snake_case)]
-        #[derive(Clone, Copy)]
-        pub struct Functions {
-            $(pub $field: <$ty as FnPointer>::Bare,)*
-        }
-
-        /// Names of all resolved symbols, in the order of the standard's headers.
-        pub const FMI2_CS_SYMBOLS: &[&str] = &[$($symbol,)*];
-
-        fn resolve(lib: &DlLibrary, path: &Path) -> Result<Functions, LibraryError> {
-            Ok(Functions {
-                $($field: {
-                    // SAFETY: the symbol is declared by the FMI 2.0 standard with exactly this
-                    // C signature (bindgen of the official header).
-                    let symbol = unsafe { lib.get::<$ty>(concat!($symbol, "\0").as_bytes()) };
-                    match symbol.ok().and_then(|s| *s) {
-                        Some(f) => f,
-                        None => return Err(LibraryError::MissingSymbol {
-                            path: path.to_owned(),
-                            symbol: $symbol,
-                        }),
-                    }
-                },)*
-            })
-        }
-    };
-}
-
-function_table! {
-    get_types_platform: fmi2GetTypesPlatformTYPE = "fmi2GetTypesPlatform",
-    get_version: fmi2GetVersionTYPE = "fmi2GetVersion",
-    set_debug_logging: fmi2SetDebugLoggingTYPE = "fmi2SetDebugLogging",
-    instantiate: fmi2InstantiateTYPE = "fmi2Instantiate",
-    free_instance: fmi2FreeInstanceTYPE = "fmi2FreeInstance",
-    setup_experiment: fmi2SetupExperimentTYPE = "fmi2SetupExperiment",
-    enter_initialization_mode: fmi2EnterInitializationModeTYPE = "fmi2EnterInitializationMode",
-    exit_initialization_mode: fmi2ExitInitializationModeTYPE = "fmi2ExitInitializationMode",
-    terminate: fmi2TerminateTYPE = "fmi2Terminate",
-    reset: fmi2ResetTYPE = "fmi2Reset",
-    get_real: fmi2GetRealTYPE = "fmi2GetReal",
-    get_integer: fmi2GetIntegerTYPE = "fmi2GetInteger",
-    get_boolean: fmi2GetBooleanTYPE = "fmi2GetBoolean",
-    get_string: fmi2GetStringTYPE = "fmi2GetString",
-    set_real: fmi2SetRealTYPE = "fmi2SetReal",
-    set_integer: fmi2SetIntegerTYPE = "fmi2SetInteger",
-    set_boolean: fmi2SetBooleanTYPE = "fmi2SetBoolean",
-    set_string: fmi2SetStringTYPE = "fmi2SetString",
-    get_fmu_state: fmi2GetFMUstateTYPE = "fmi2GetFMUstate",
-    set_fmu_state: fmi2SetFMUstateTYPE = "fmi2SetFMUstate",
-    free_fmu_state: fmi2FreeFMUstateTYPE = "fmi2FreeFMUstate",
-    serialized_fmu_state_size: fmi2SerializedFMUstateSizeTYPE = "fmi2SerializedFMUstateSize",
-    serialize_fmu_state: fmi2SerializeFMUstateTYPE = "fmi2SerializeFMUstate",
-    deserialize_fmu_state: fmi2DeSerializeFMUstateTYPE = "fmi2DeSerializeFMUstate",
-    get_directional_derivative: fmi2GetDirectionalDerivativeTYPE = "fmi2GetDirectionalDerivative",
-    set_real_input_derivatives: fmi2SetRealInputDerivativesTYPE = "fmi2SetRealInputDerivatives",
-    get_real_output_derivatives: fmi2GetRealOutputDerivativesTYPE = "fmi2GetRealOutputDerivatives",
-    do_step: fmi2DoStepTYPE = "fmi2DoStep",
-    cancel_step: fmi2CancelStepTYPE = "fmi2CancelStep",
-    get_status: fmi2GetStatusTYPE = "fmi2GetStatus",
-    get_real_status: fmi2GetRealStatusTYPE = "fmi2GetRealStatus",
-    get_integer_status: fmi2GetIntegerStatusTYPE = "fmi2GetIntegerStatus",
-    get_boolean_status: fmi2GetBooleanStatusTYPE = "fmi2GetBooleanStatus",
-    get_string_status: fmi2GetStringStatusTYPE = "fmi2GetStringStatus",
+/// The resolved functions of one binary, of the FMU's FMI version.
+#[derive(Clone, Copy)]
+pub enum Functions {
+    Fmi2(fmi2::Functions),
+    Fmi3(fmi3::Functions),
 }
 
 /// A loaded FMU binary. Instances hold it in an `Arc`, so it is unloaded only after the last
@@ -130,35 +154,44 @@ impl std::fmt::Debug for Library {
 }
 
 impl Library {
-    /// The binary's path inside an unpacked FMU.
-    pub fn binary_path(fmu_root: &Path, model_identifier: &str) -> PathBuf {
+    /// The binary's path inside an unpacked FMU of version `fmi`.
+    pub fn binary_path(fmu_root: &Path, fmi: FmiVersion, model_identifier: &str) -> PathBuf {
         fmu_root
             .join("binaries")
-            .join(PLATFORM_FOLDER)
+            .join(platform_folder(fmi))
             .join(format!("{model_identifier}.{BINARY_EXTENSION}"))
     }
 
-    /// Load `binaries/<platform>/<model_identifier>.<ext>` of an unpacked FMU.
-    pub fn load(fmu_root: &Path, model_identifier: &str) -> Result<Self, LibraryError> {
-        let path = Self::binary_path(fmu_root, model_identifier);
+    /// Load `binaries/<platform>/<modelIdentifier>.<ext>` of an unpacked FMU described by
+    /// `model`, with the functions of its FMI version.
+    pub fn load(fmu_root: &Path, model: &ModelDescription) -> Result<Self, LibraryError> {
+        let model_identifier = &model.co_simulation.model_identifier;
+        let path = Self::binary_path(fmu_root, model.fmi, model_identifier);
         if !path.is_file() {
             return Err(LibraryError::MissingBinary {
                 path,
-                model_identifier: model_identifier.to_owned(),
+                model_identifier: model_identifier.clone(),
             });
         }
-        Self::load_path(&path)
+        Self::load_path(&path, model)
     }
 
-    /// Load a shared library at `path` and resolve all FMI 2.0 CS functions.
-    pub fn load_path(path: &Path) -> Result<Self, LibraryError> {
+    /// Load a shared library at `path` and resolve the CS functions of `model`'s FMI version.
+    pub fn load_path(path: &Path, model: &ModelDescription) -> Result<Self, LibraryError> {
         // SAFETY: loading runs the library's initialisers; an FMU is trusted code once the
         // user asks to simulate it, exactly as for any other importer.
         let handle = unsafe { open(path) }.map_err(|e| LibraryError::Load {
             path: path.to_owned(),
             message: with_sources(&e),
         })?;
-        let functions = resolve(&handle, path)?;
+        let functions = match model.fmi {
+            FmiVersion::Fmi2 => Functions::Fmi2(fmi2::resolve(&handle, path)?),
+            FmiVersion::Fmi3 => Functions::Fmi3(fmi3::resolve(
+                &handle,
+                path,
+                model.co_simulation.can_get_and_set_fmu_state,
+            )?),
+        };
         Ok(Self {
             functions,
             path: path.to_owned(),

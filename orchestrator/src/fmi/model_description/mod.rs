@@ -1,9 +1,20 @@
-//! `modelDescription.xml` of an FMI 2.0 Co-Simulation FMU as typed Rust structs.
+//! `modelDescription.xml` of an FMI 2.0 or FMI 3.0 Co-Simulation FMU as one set of typed Rust
+//! structs; [`ModelDescription::fmi`] says which version it is.
 //!
-//! [`parse`](parse::parse) reads the XML with quick-xml (unknown elements and attributes, such as
-//! vendor annotations, are skipped), then [`rules`] checks what FMI 2.0 forbids; every rejection
-//! names the line and the rule.
+//! | module | what it is |
+//! |---|---|
+//! | `element` | one XML start tag: attributes read and converted with errors naming the line |
+//! | `parse` | the XML event loop and what both versions share (units, types, experiment, …) |
+//! | `fmi2` | FMI 2.0 only: `<ScalarVariable>` with a type child, `ModelStructure/*/Unknown index` |
+//! | `fmi3` | FMI 3.0 only: typed variable elements, `<Dimension>`, `ModelStructure/Output valueReference` |
+//! | `rules` | what the standards forbid (shared rules, with the version's section numbers) |
+//!
+//! Unknown elements and attributes (vendor annotations, …) are skipped; every rejection names
+//! the line and the rule.
 
+mod element;
+mod fmi2;
+mod fmi3;
 mod parse;
 mod rules;
 
@@ -20,7 +31,7 @@ pub enum ModelDescriptionError {
     #[error("modelDescription.xml is not well-formed XML (line {line}): {message}")]
     Xml { line: usize, message: String },
     #[error(
-        "modelDescription.xml line {line}: fmiVersion=\"{found}\" is FMI {family}; this importer supports FMI 2.0 only"
+        "modelDescription.xml line {line}: fmiVersion=\"{found}\" is FMI {family}; this importer supports FMI 2.0 and FMI 3.0"
     )]
     UnsupportedVersion {
         line: usize,
@@ -40,11 +51,45 @@ impl ModelDescriptionError {
     }
 }
 
-/// The whole model description (only what an importer needs; see the FMI 2.0 standard §2.2).
+/// The FMI version of a model description (and so of the binary's C API).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    Fmi2,
+    Fmi3,
+}
+
+impl FmiVersion {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Fmi2 => "FMI 2.0",
+            Self::Fmi3 => "FMI 3.0",
+        }
+    }
+}
+
+/// How a variable's values travel through the C API: which `fmi2Get/Set*` or `fmi3Get/Set*`
+/// pair reads and writes it. Enumerations are `Int32` in FMI 2.0 (fmi2Integer) and `Int64` in
+/// FMI 3.0 (fmpy uses fmi3GetInt64 for them, as the standard says).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    Float64,
+    Int32,
+    Int64,
+    Boolean,
+    String,
+    /// A type the importer parses but does not read or write (Float32, Int8, …, Binary, Clock).
+    Unsupported,
+}
+
+/// The whole model description (only what an importer needs; see the FMI 2.0 standard §2.2 and
+/// the FMI 3.0 standard §2.4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelDescription {
+    /// The `fmiVersion` attribute as written (`fmpy info` prints it).
     pub fmi_version: String,
+    pub fmi: FmiVersion,
     pub model_name: String,
+    /// FMI 2.0's `guid`, or FMI 3.0's `instantiationToken`: both are handed to instantiate.
     pub guid: String,
     pub description: Option<String>,
     pub author: Option<String>,
@@ -87,9 +132,28 @@ impl ModelDescription {
         self.type_definitions.iter().find(|t| t.name == name)
     }
 
-    /// `ModelStructure/Derivatives/Unknown` count, which is how fmpy counts continuous states.
+    /// `ModelStructure/Derivatives/Unknown` (FMI 3.0: `ContinuousStateDerivative`) count, which
+    /// is how fmpy counts continuous states (every array the importer accepts has one element).
     pub fn number_of_continuous_states(&self) -> usize {
         self.model_structure.derivatives.len()
+    }
+
+    /// Which C getter/setter pair carries `v`'s values.
+    pub fn storage(&self, v: &ScalarVariable) -> Storage {
+        storage_of(v.value_type, self.fmi)
+    }
+}
+
+/// Which C getter/setter pair carries values of `value_type` in FMI version `fmi`.
+pub fn storage_of(value_type: ValueType, fmi: FmiVersion) -> Storage {
+    match (value_type, fmi) {
+        (ValueType::Real | ValueType::Float64, _) => Storage::Float64,
+        (ValueType::Integer | ValueType::Int32, _) => Storage::Int32,
+        (ValueType::Enumeration, FmiVersion::Fmi2) => Storage::Int32,
+        (ValueType::Enumeration, FmiVersion::Fmi3) | (ValueType::Int64, _) => Storage::Int64,
+        (ValueType::Boolean, _) => Storage::Boolean,
+        (ValueType::String, _) => Storage::String,
+        _ => Storage::Unsupported,
     }
 }
 
@@ -107,6 +171,10 @@ pub struct CoSimulation {
     pub can_get_and_set_fmu_state: bool,
     pub can_serialize_fmu_state: bool,
     pub provides_directional_derivative: bool,
+    /// FMI 3.0 `fixedInternalStepSize`: fmpy takes it as the default output interval.
+    pub fixed_internal_step_size: Option<f64>,
+    /// FMI 3.0 `canReturnEarlyAfterIntermediateUpdate` (the importer never allows early return).
+    pub can_return_early: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -166,6 +234,8 @@ pub struct DefaultExperiment {
     pub raw_step_size: Option<String>,
 }
 
+/// A variable's type element: FMI 2.0's `Real`, `Integer`, `Boolean`, `String`, `Enumeration`
+/// or FMI 3.0's element name (`Boolean`, `String` and `Enumeration` are in both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ValueType {
     Real,
@@ -173,11 +243,25 @@ pub enum ValueType {
     Boolean,
     String,
     Enumeration,
+    Float32,
+    Float64,
+    Int8,
+    UInt8,
+    Int16,
+    UInt16,
+    Int32,
+    UInt32,
+    Int64,
+    UInt64,
+    Binary,
+    Clock,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
+    /// FMI 3.0 only.
+    StructuralParameter,
     CalculatedParameter,
     Input,
     Output,
@@ -217,8 +301,12 @@ pub struct ScalarVariable {
     /// The `start` attribute text, unparsed (fmpy prints and converts it the same way).
     pub start: Option<String>,
     pub unit: Option<String>,
-    /// 1-based index of the variable this one is the derivative of (Real only).
+    /// 1-based index of the variable this one is the derivative of (Real/Float only; FMI 3.0
+    /// writes a value reference, resolved to the index after parsing).
     pub derivative: Option<usize>,
+    /// FMI 3.0 `<Dimension start="n"/>` sizes; empty for a scalar. The importer accepts only
+    /// arrays of one element in total, so a non-empty list is all ones.
+    pub dimensions: Vec<u64>,
     /// Line of the `<ScalarVariable>` start tag, for error messages.
     pub line: usize,
 }
@@ -241,6 +329,11 @@ pub struct Unknown {
 }
 
 impl ValueType {
+    /// Real (FMI 2.0) or Float32/Float64 (FMI 3.0): the types that may be continuous.
+    pub fn is_float(self) -> bool {
+        matches!(self, Self::Real | Self::Float32 | Self::Float64)
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Real => "Real",
@@ -248,6 +341,18 @@ impl ValueType {
             Self::Boolean => "Boolean",
             Self::String => "String",
             Self::Enumeration => "Enumeration",
+            Self::Float32 => "Float32",
+            Self::Float64 => "Float64",
+            Self::Int8 => "Int8",
+            Self::UInt8 => "UInt8",
+            Self::Int16 => "Int16",
+            Self::UInt16 => "UInt16",
+            Self::Int32 => "Int32",
+            Self::UInt32 => "UInt32",
+            Self::Int64 => "Int64",
+            Self::UInt64 => "UInt64",
+            Self::Binary => "Binary",
+            Self::Clock => "Clock",
         }
     }
 }
@@ -256,6 +361,7 @@ impl Causality {
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Parameter => "parameter",
+            Self::StructuralParameter => "structuralParameter",
             Self::CalculatedParameter => "calculatedParameter",
             Self::Input => "input",
             Self::Output => "output",
@@ -296,4 +402,4 @@ macro_rules! display_as_str {
         }
     )*};
 }
-display_as_str!(ValueType, Causality, Variability, Initial);
+display_as_str!(FmiVersion, ValueType, Causality, Variability, Initial);

@@ -1,13 +1,14 @@
 //! XML → [`ModelDescription`] with quick-xml. Elements are recognised by their path from the root;
-//! anything else (vendor annotations, tool-specific children, FMI 2.0 elements an importer does
-//! not need) is skipped, so other exporters' files load.
+//! anything else (vendor annotations, tool-specific children, elements an importer does not
+//! need) is skipped, so other exporters' files load. The root's `fmiVersion` picks the version;
+//! what both versions share is read here, the rest by [`super::fmi2`] or [`super::fmi3`].
 
-use quick_xml::XmlVersion;
-use quick_xml::events::{BytesStart, Event};
+use quick_xml::events::Event;
 use quick_xml::reader::Reader;
 
-use super::rules::{self, PendingValue, PendingVariable};
-use super::*;
+use super::element::Element;
+use super::rules::{self, PendingVariable};
+use super::{fmi2, fmi3, *};
 
 /// Parse and check `modelDescription.xml`.
 pub fn parse(xml: &str) -> Result<ModelDescription, ModelDescriptionError> {
@@ -54,7 +55,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, ModelDescriptionError> {
 /// The element path for matching; no element the builder reads lies deeper than 3, so a deeper
 /// path (vendor annotations, or hostile nesting) is not copied: copying it for every element made
 /// parsing quadratic in the depth.
-fn known_path(stack: &[String]) -> Vec<&str> {
+pub(super) fn known_path(stack: &[String]) -> Vec<&str> {
     if stack.len() > 3 {
         return vec!["(deeper than any element the importer reads)"; 4];
     }
@@ -102,119 +103,14 @@ fn line_at(xml: &str, pos: usize) -> usize {
         + 1
 }
 
-/// A start tag: local name, attributes (unescaped) and line.
-struct Element {
-    name: String,
-    attrs: Vec<(String, String)>,
-    line: usize,
-}
-
-impl Element {
-    fn read(tag: &BytesStart<'_>, line: usize) -> Result<Self, ModelDescriptionError> {
-        let name = tag.local_name().as_ref().to_owned();
-        let mut attrs = Vec::new();
-        for attr in tag.attributes() {
-            let attr = attr.map_err(|e| ModelDescriptionError::Xml {
-                line,
-                message: e.to_string(),
-            })?;
-            let key = attr.key.local_name().as_ref().to_owned();
-            let value = attr
-                .normalized_value(XmlVersion::Implicit1_0)
-                .map_err(|e| ModelDescriptionError::Xml {
-                    line,
-                    message: e.to_string(),
-                })?;
-            attrs.push((key, value.into_owned()));
-        }
-        Ok(Self { name, attrs, line })
-    }
-
-    fn get(&self, key: &str) -> Option<&str> {
-        self.attrs
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
-    }
-
-    fn string(&self, key: &str) -> Option<String> {
-        self.get(key).map(str::to_owned)
-    }
-
-    fn required(&self, key: &str) -> Result<String, ModelDescriptionError> {
-        self.string(key).ok_or_else(|| {
-            ModelDescriptionError::rule(
-                self.line,
-                format!("<{}> lacks the required attribute {key}", self.name),
-            )
-        })
-    }
-
-    /// xs:boolean: "true"/"false"/"1"/"0".
-    fn boolean(&self, key: &str, default: bool) -> Result<bool, ModelDescriptionError> {
-        match self.get(key).map(str::trim) {
-            None => Ok(default),
-            Some("true" | "1") => Ok(true),
-            Some("false" | "0") => Ok(false),
-            Some(other) => Err(self.bad_value(key, other, "a boolean (true/false)")),
-        }
-    }
-
-    fn number<T: std::str::FromStr>(
-        &self,
-        key: &str,
-        what: &str,
-    ) -> Result<Option<T>, ModelDescriptionError> {
-        match self.get(key) {
-            None => Ok(None),
-            Some(text) => text
-                .trim()
-                .parse()
-                .map(Some)
-                .map_err(|_| self.bad_value(key, text, what)),
-        }
-    }
-
-    /// A whitespace-separated list of unsigned integers (`dependencies`).
-    fn index_list(&self, key: &str) -> Result<Option<Vec<usize>>, ModelDescriptionError> {
-        let Some(text) = self.get(key) else {
-            return Ok(None);
-        };
-        text.split_whitespace()
-            .map(|item| {
-                item.parse()
-                    .map_err(|_| self.bad_value(key, text, "a list of indices"))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map(Some)
-    }
-
-    fn bad_value(&self, key: &str, value: &str, what: &str) -> ModelDescriptionError {
-        ModelDescriptionError::rule(
-            self.line,
-            format!("<{}> attribute {key}=\"{value}\" is not {what}", self.name),
-        )
-    }
-}
-
 #[derive(Default)]
 struct Builder {
     root_seen: bool,
     md: Option<ModelDescription>,
     co_simulation_seen: bool,
     variable: Option<PendingVariable>,
+    /// FMI 2.0 `<SimpleType>` waiting for its type child: name, description, line.
     simple_type: Option<(String, Option<String>, usize)>,
-}
-
-fn value_type(name: &str) -> Option<ValueType> {
-    Some(match name {
-        "Real" => ValueType::Real,
-        "Integer" => ValueType::Integer,
-        "Boolean" => ValueType::Boolean,
-        "String" => ValueType::String,
-        "Enumeration" => ValueType::Enumeration,
-        _ => return None,
-    })
 }
 
 impl Builder {
@@ -224,11 +120,28 @@ impl Builder {
 
     fn open(&mut self, stack: &[String], el: &Element) -> Result<(), ModelDescriptionError> {
         let path = known_path(stack);
-        match (path.as_slice(), el.name.as_str()) {
-            ([], _) => self.root(el)?,
+        if path.is_empty() {
+            return self.root(el);
+        }
+        if self.shared(&path, el)? {
+            return Ok(());
+        }
+        let md = self.md.as_mut().expect("root element read before children");
+        match md.fmi {
+            FmiVersion::Fmi2 => {
+                fmi2::open(md, &mut self.variable, &mut self.simple_type, &path, el)
+            }
+            FmiVersion::Fmi3 => fmi3::open(md, &mut self.variable, &path, el),
+        }
+    }
+
+    /// Elements with the same meaning in FMI 2.0 and 3.0; `false` if `el` is not one of them.
+    fn shared(&mut self, path: &[&str], el: &Element) -> Result<bool, ModelDescriptionError> {
+        match (path, el.name.as_str()) {
             (["fmiModelDescription"], "CoSimulation") => {
                 self.co_simulation_seen = true;
-                self.md().co_simulation = co_simulation(el)?;
+                let fmi = self.md().fmi;
+                self.md().co_simulation = co_simulation(el, fmi)?;
             }
             (["fmiModelDescription"], "ModelExchange") => {
                 self.md().model_exchange_identifier = Some(el.required("modelIdentifier")?);
@@ -260,22 +173,6 @@ impl Builder {
                     unit.display_units.push(display);
                 }
             }
-            (["fmiModelDescription", "TypeDefinitions"], "SimpleType") => {
-                self.simple_type = Some((el.required("name")?, el.string("description"), el.line));
-            }
-            (["fmiModelDescription", "TypeDefinitions", "SimpleType"], child) => {
-                if let (Some(value_type), Some((name, description, _))) =
-                    (value_type(child), self.simple_type.take())
-                {
-                    let simple = SimpleType {
-                        name,
-                        value_type,
-                        unit: el.string("unit"),
-                        description,
-                    };
-                    self.md().type_definitions.push(simple);
-                }
-            }
             (["fmiModelDescription", "LogCategories"], "Category") => {
                 let category = LogCategory {
                     name: el.required("name")?,
@@ -283,96 +180,22 @@ impl Builder {
                 };
                 self.md().log_categories.push(category);
             }
-            (["fmiModelDescription", "ModelVariables"], "ScalarVariable") => {
-                self.variable = Some(PendingVariable {
-                    name: el.required("name")?,
-                    value_reference: el
-                        .number("valueReference", "an unsigned 32-bit integer")?
-                        .ok_or_else(|| {
-                            ModelDescriptionError::rule(
-                                el.line,
-                                "<ScalarVariable> lacks the required attribute valueReference",
-                            )
-                        })?,
-                    description: el.string("description"),
-                    causality: el.string("causality"),
-                    variability: el.string("variability"),
-                    initial: el.string("initial"),
-                    line: el.line,
-                    value: None,
-                });
-            }
-            (["fmiModelDescription", "ModelVariables", "ScalarVariable"], child) => {
-                if let (Some(value_type), Some(variable)) = (value_type(child), &mut self.variable)
-                {
-                    if variable.value.is_some() {
-                        return Err(ModelDescriptionError::rule(
-                            el.line,
-                            format!(
-                                "variable \"{}\" has more than one type element (FMI 2.0 §2.2.7: exactly one of Real, Integer, Boolean, String, Enumeration)",
-                                variable.name
-                            ),
-                        ));
-                    }
-                    variable.value = Some(PendingValue {
-                        value_type,
-                        declared_type: el.string("declaredType"),
-                        start: el.string("start"),
-                        unit: el.string("unit"),
-                        derivative: el.number("derivative", "an index")?,
-                        line: el.line,
-                    });
-                }
-            }
-            (["fmiModelDescription", "ModelStructure", list], "Unknown") => {
-                let unknown = Unknown {
-                    index: el.number("index", "an index")?.ok_or_else(|| {
-                        ModelDescriptionError::rule(
-                            el.line,
-                            "<Unknown> lacks the required attribute index",
-                        )
-                    })?,
-                    dependencies: el.index_list("dependencies")?,
-                    dependencies_kind: el
-                        .get("dependenciesKind")
-                        .map(|s| s.split_whitespace().map(str::to_owned).collect()),
-                    line: el.line,
-                };
-                let structure = &mut self.md().model_structure;
-                match *list {
-                    "Outputs" => structure.outputs.push(unknown),
-                    "Derivatives" => structure.derivatives.push(unknown),
-                    "InitialUnknowns" => structure.initial_unknowns.push(unknown),
-                    _ => {}
-                }
-            }
-            _ => {} // vendor annotations and elements an importer does not need
+            _ => return Ok(false),
         }
-        Ok(())
+        Ok(true)
     }
 
     fn close(&mut self, stack: &[String], name: &str) -> Result<(), ModelDescriptionError> {
         let path = known_path(stack);
-        match (path.as_slice(), name) {
-            (["fmiModelDescription", "ModelVariables"], "ScalarVariable") => {
-                if let Some(pending) = self.variable.take() {
-                    let variable = rules::check_variable(pending)?;
-                    self.md().variables.push(variable);
-                }
+        let Some(md) = self.md.as_mut() else {
+            return Ok(());
+        };
+        match md.fmi {
+            FmiVersion::Fmi2 => {
+                fmi2::close(md, &mut self.variable, &mut self.simple_type, &path, name)
             }
-            (["fmiModelDescription", "TypeDefinitions"], "SimpleType") => {
-                if let Some((name, _, line)) = self.simple_type.take() {
-                    return Err(ModelDescriptionError::rule(
-                        line,
-                        format!(
-                            "<SimpleType name=\"{name}\"> has no type element (Real, Integer, Boolean, String or Enumeration)"
-                        ),
-                    ));
-                }
-            }
-            _ => {}
+            FmiVersion::Fmi3 => fmi3::close(md, &mut self.variable, &path, name),
         }
-        Ok(())
     }
 
     fn root(&mut self, el: &Element) -> Result<(), ModelDescriptionError> {
@@ -393,24 +216,29 @@ impl Builder {
             ));
         }
         let version = el.required("fmiVersion")?;
-        if version.trim() != "2.0" {
-            let family = if version.starts_with("1.") {
-                "1.0".to_owned()
-            } else if version.starts_with("3.") {
-                "3.0".to_owned()
-            } else {
-                version.clone()
-            };
-            return Err(ModelDescriptionError::UnsupportedVersion {
-                line: el.line,
-                found: version,
-                family,
-            });
-        }
+        let (fmi, token) = match version.trim() {
+            "2.0" => (FmiVersion::Fmi2, "guid"),
+            "3.0" => (FmiVersion::Fmi3, "instantiationToken"),
+            _ => {
+                let family = if version.starts_with("1.") {
+                    "1.0".to_owned()
+                } else if version.starts_with("3.") {
+                    "3.0".to_owned()
+                } else {
+                    version.clone()
+                };
+                return Err(ModelDescriptionError::UnsupportedVersion {
+                    line: el.line,
+                    found: version,
+                    family,
+                });
+            }
+        };
         self.md = Some(ModelDescription {
             fmi_version: version,
+            fmi,
             model_name: el.required("modelName")?,
-            guid: el.required("guid")?,
+            guid: el.required(token)?,
             description: el.string("description"),
             author: el.string("author"),
             version: el.string("version"),
@@ -433,7 +261,7 @@ impl Builder {
     }
 
     fn finish(self, last_line: usize) -> Result<ModelDescription, ModelDescriptionError> {
-        let Some(md) = self.md else {
+        let Some(mut md) = self.md else {
             return Err(ModelDescriptionError::Xml {
                 line: last_line,
                 message: "no root element".into(),
@@ -445,15 +273,18 @@ impl Builder {
                 "no <CoSimulation> element: this FMU offers no Co-Simulation interface (Model Exchange only FMUs are not supported)",
             ));
         }
+        if md.fmi == FmiVersion::Fmi3 {
+            fmi3::resolve_value_references(&mut md)?;
+        }
         rules::check_model(&md)?;
         Ok(md)
     }
 }
 
-fn co_simulation(el: &Element) -> Result<CoSimulation, ModelDescriptionError> {
+fn co_simulation(el: &Element, fmi: FmiVersion) -> Result<CoSimulation, ModelDescriptionError> {
     let model_identifier = el.required("modelIdentifier")?;
-    // It names the binary (`binaries/linux64/<modelIdentifier>.so`): anything but a C identifier
-    // (FMI 2.0 §2.2.1) could point outside the FMU, e.g. "../../../tmp/x".
+    // It names the binary (`binaries/<platform>/<modelIdentifier>.so`): anything but a C
+    // identifier (FMI 2.0 §2.2.1, FMI 3.0 §2.4.1) could point outside the FMU, e.g. "../../x".
     let mut chars = model_identifier.chars();
     let c_identifier = chars
         .next()
@@ -463,10 +294,16 @@ fn co_simulation(el: &Element) -> Result<CoSimulation, ModelDescriptionError> {
         return Err(ModelDescriptionError::rule(
             el.line,
             format!(
-                "CoSimulation modelIdentifier={model_identifier:?} is not a C identifier (FMI 2.0 §2.2.1); it names the binary, so it must not contain a path"
+                "CoSimulation modelIdentifier={model_identifier:?} is not a C identifier ({}); it names the binary, so it must not contain a path",
+                rules::section(fmi, "§2.2.1", "§2.4.1")
             ),
         ));
     }
+    // FMI 3.0 spells the FMU-state capabilities with a capital S.
+    let (get_set_state, serialize_state) = match fmi {
+        FmiVersion::Fmi2 => ("canGetAndSetFMUstate", "canSerializeFMUstate"),
+        FmiVersion::Fmi3 => ("canGetAndSetFMUState", "canSerializeFMUState"),
+    };
     Ok(CoSimulation {
         model_identifier,
         needs_execution_tool: el.boolean("needsExecutionTool", false)?,
@@ -481,9 +318,11 @@ fn co_simulation(el: &Element) -> Result<CoSimulation, ModelDescriptionError> {
             .boolean("canBeInstantiatedOnlyOncePerProcess", false)?,
         can_not_use_memory_management_functions: el
             .boolean("canNotUseMemoryManagementFunctions", false)?,
-        can_get_and_set_fmu_state: el.boolean("canGetAndSetFMUstate", false)?,
-        can_serialize_fmu_state: el.boolean("canSerializeFMUstate", false)?,
+        can_get_and_set_fmu_state: el.boolean(get_set_state, false)?,
+        can_serialize_fmu_state: el.boolean(serialize_state, false)?,
         provides_directional_derivative: el.boolean("providesDirectionalDerivative", false)?,
+        fixed_internal_step_size: el.number("fixedInternalStepSize", "a number")?,
+        can_return_early: el.boolean("canReturnEarlyAfterIntermediateUpdate", false)?,
     })
 }
 

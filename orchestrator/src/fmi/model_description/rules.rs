@@ -1,9 +1,19 @@
-//! What the FMI 2.0 standard forbids in a model description, checked after parsing. Each
-//! error names the rule (section of the FMI 2.0.4 standard) and the line.
+//! What the FMI standards forbid in a model description, checked after parsing. The rules are
+//! shared by FMI 2.0 and 3.0 where the standards agree; each error names the rule (section of
+//! the FMI 2.0.4 or FMI 3.0 standard, as the file's version) and the line.
 
 use std::collections::{HashMap, HashSet};
 
+use super::element::Element;
 use super::*;
+
+/// The section to cite: FMI 2.0's or FMI 3.0's.
+pub(super) fn section(fmi: FmiVersion, fmi2: &'static str, fmi3: &'static str) -> String {
+    match fmi {
+        FmiVersion::Fmi2 => format!("FMI 2.0 {fmi2}"),
+        FmiVersion::Fmi3 => format!("FMI 3.0 {fmi3}"),
+    }
+}
 
 /// `<ScalarVariable>` attributes, completed by its type child and checked on `</ScalarVariable>`.
 pub(super) struct PendingVariable {
@@ -15,6 +25,46 @@ pub(super) struct PendingVariable {
     pub initial: Option<String>,
     pub line: usize,
     pub value: Option<PendingValue>,
+    /// FMI 3.0 `<Dimension start="n"/>` sizes.
+    pub dimensions: Vec<u64>,
+}
+
+impl PendingVariable {
+    /// The variable's own attributes (`<ScalarVariable>` in FMI 2.0, `<Float64>` … in FMI 3.0).
+    pub fn read(el: &Element, value: Option<PendingValue>) -> Result<Self> {
+        Ok(Self {
+            name: el.required("name")?,
+            value_reference: el
+                .number("valueReference", "an unsigned 32-bit integer")?
+                .ok_or_else(|| {
+                    ModelDescriptionError::rule(
+                        el.line,
+                        format!("<{}> lacks the required attribute valueReference", el.name),
+                    )
+                })?,
+            description: el.string("description"),
+            causality: el.string("causality"),
+            variability: el.string("variability"),
+            initial: el.string("initial"),
+            line: el.line,
+            value,
+            dimensions: Vec::new(),
+        })
+    }
+}
+
+impl PendingValue {
+    /// The type attributes (`start`, `unit`, …) of the element `el`.
+    pub fn read(el: &Element, value_type: ValueType) -> Result<Self> {
+        Ok(Self {
+            value_type,
+            declared_type: el.string("declaredType"),
+            start: el.string("start"),
+            unit: el.string("unit"),
+            derivative: el.number("derivative", "an index")?,
+            line: el.line,
+        })
+    }
 }
 
 /// The type element of a variable (`<Real start=".." unit=".."/>` …).
@@ -29,9 +79,10 @@ pub(super) struct PendingValue {
 
 type Result<T> = std::result::Result<T, ModelDescriptionError>;
 
-fn causality(text: &str, line: usize) -> Result<Causality> {
+fn causality(text: &str, line: usize, fmi: FmiVersion) -> Result<Causality> {
     Ok(match text {
         "parameter" => Causality::Parameter,
+        "structuralParameter" if fmi == FmiVersion::Fmi3 => Causality::StructuralParameter,
         "calculatedParameter" => Causality::CalculatedParameter,
         "input" => Causality::Input,
         "output" => Causality::Output,
@@ -40,9 +91,14 @@ fn causality(text: &str, line: usize) -> Result<Causality> {
         other => {
             return Err(ModelDescriptionError::rule(
                 line,
-                format!(
-                    "causality=\"{other}\" is not one of parameter, calculatedParameter, input, output, local, independent (FMI 2.0 §2.2.7)"
-                ),
+                match fmi {
+                    FmiVersion::Fmi2 => format!(
+                        "causality=\"{other}\" is not one of parameter, calculatedParameter, input, output, local, independent (FMI 2.0 §2.2.7)"
+                    ),
+                    FmiVersion::Fmi3 => format!(
+                        "causality=\"{other}\" is not one of parameter, structuralParameter, calculatedParameter, input, output, local, independent (FMI 3.0 §2.4.7.4)"
+                    ),
+                },
             ));
         }
     })
@@ -90,7 +146,7 @@ fn combination_allowed(c: Causality, v: Variability) -> bool {
         (c, v),
         (C::Output | C::Local, V::Constant)
             | (
-                C::Parameter | C::CalculatedParameter | C::Local,
+                C::Parameter | C::StructuralParameter | C::CalculatedParameter | C::Local,
                 V::Fixed | V::Tunable
             )
             | (C::Input | C::Output | C::Local, V::Discrete)
@@ -109,7 +165,7 @@ fn initial_rule(c: Causality, v: Variability) -> (Option<Initial>, &'static [Ini
     use Variability as V;
     match (c, v) {
         (_, V::Constant) => (Some(I::Exact), &[I::Exact]),
-        (C::Parameter, _) => (Some(I::Exact), &[I::Exact]),
+        (C::Parameter | C::StructuralParameter, _) => (Some(I::Exact), &[I::Exact]),
         (C::CalculatedParameter | C::Local, V::Fixed | V::Tunable) => {
             (Some(I::Calculated), &[I::Approx, I::Calculated])
         }
@@ -120,27 +176,74 @@ fn initial_rule(c: Causality, v: Variability) -> (Option<Initial>, &'static [Ini
     }
 }
 
-pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
+/// The default variability: FMI 2.0 "continuous"; FMI 3.0 as fmpy reads it ("fixed" for
+/// parameters, "continuous" for floats, otherwise "discrete").
+fn default_variability(
+    fmi: FmiVersion,
+    causality: Causality,
+    value_type: ValueType,
+) -> Variability {
+    match fmi {
+        FmiVersion::Fmi2 => Variability::Continuous,
+        FmiVersion::Fmi3 => match causality {
+            Causality::Parameter
+            | Causality::CalculatedParameter
+            | Causality::StructuralParameter => Variability::Fixed,
+            _ if value_type.is_float() => Variability::Continuous,
+            _ => Variability::Discrete,
+        },
+    }
+}
+
+/// Arrays: the importer reads and writes one value per value reference, so it accepts arrays
+/// of exactly one element (fmpy records them as 1-element columns) and refuses larger ones.
+fn check_dimensions(name: &str, dimensions: &[u64], line: usize) -> Result<()> {
+    let size = dimensions
+        .iter()
+        .try_fold(1u64, |acc, &d| acc.checked_mul(d));
+    if size != Some(1) {
+        let shape: Vec<String> = dimensions.iter().map(u64::to_string).collect();
+        return Err(ModelDescriptionError::rule(
+            line,
+            format!(
+                "variable \"{name}\" is an array of shape [{}]; this importer supports FMI 3.0 arrays of exactly one element only (FMI 3.0 §2.4.7.6)",
+                shape.join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn check_variable(p: PendingVariable, fmi: FmiVersion) -> Result<ScalarVariable> {
     let line = p.line;
     let name = &p.name;
+    let sec = section(fmi, "§2.2.7", "§2.4.7");
+    let float = match fmi {
+        FmiVersion::Fmi2 => "Real",
+        FmiVersion::Fmi3 => "floating-point",
+    };
     let Some(value) = p.value else {
         return Err(ModelDescriptionError::rule(
             line,
             format!(
-                "variable \"{name}\" has no type element (one of Real, Integer, Boolean, String, Enumeration; FMI 2.0 §2.2.7)"
+                "variable \"{name}\" has no type element (one of Real, Integer, Boolean, String, Enumeration; {sec})"
             ),
         ));
     };
-    let causality = causality(p.causality.as_deref().unwrap_or("local"), line)?;
-    let variability = variability(p.variability.as_deref().unwrap_or("continuous"), line)?;
+    check_dimensions(name, &p.dimensions, line)?;
+    let causality = causality(p.causality.as_deref().unwrap_or("local"), line, fmi)?;
+    let variability = match p.variability.as_deref() {
+        Some(text) => variability(text, line)?,
+        None => default_variability(fmi, causality, value.value_type),
+    };
 
-    // The default variability is "continuous", so a non-Real without the attribute is an
+    // FMI 2.0's default variability is "continuous", so a non-Real without the attribute is an
     // error too (fmpy's validation rejects it the same way).
-    if value.value_type != ValueType::Real && variability == Variability::Continuous {
+    if !value.value_type.is_float() && variability == Variability::Continuous {
         return Err(ModelDescriptionError::rule(
             line,
             format!(
-                "variable \"{name}\" is {} with variability=\"continuous\" (written or by default); only Real variables may be continuous (FMI 2.0 §2.2.7)",
+                "variable \"{name}\" is {} with variability=\"continuous\" (written or by default); only {float} variables may be continuous ({sec})",
                 value.value_type
             ),
         ));
@@ -149,7 +252,7 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
         return Err(ModelDescriptionError::rule(
             line,
             format!(
-                "variable \"{name}\": causality=\"{causality}\" with variability=\"{variability}\" is not an allowed combination (FMI 2.0 §2.2.7)"
+                "variable \"{name}\": causality=\"{causality}\" with variability=\"{variability}\" is not an allowed combination ({sec})"
             ),
         ));
     }
@@ -162,7 +265,7 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
                 return Err(ModelDescriptionError::rule(
                     line,
                     format!(
-                        "variable \"{name}\": initial=\"{written}\" is not allowed with causality=\"{causality}\" and variability=\"{variability}\" (FMI 2.0 §2.2.7)"
+                        "variable \"{name}\": initial=\"{written}\" is not allowed with causality=\"{causality}\" and variability=\"{variability}\" ({sec})"
                     ),
                 ));
             }
@@ -175,7 +278,7 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
         return Err(ModelDescriptionError::rule(
             value.line,
             format!(
-                "variable \"{name}\" (causality=\"{causality}\", initial=\"{}\") must have a start value (FMI 2.0 §2.2.7)",
+                "variable \"{name}\" (causality=\"{causality}\", initial=\"{}\") must have a start value ({sec})",
                 initial.map_or("none", Initial::as_str)
             ),
         ));
@@ -185,21 +288,21 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
         return Err(ModelDescriptionError::rule(
             value.line,
             format!(
-                "variable \"{name}\" (causality=\"{causality}\", initial=\"{}\") must not have a start value (FMI 2.0 §2.2.7)",
+                "variable \"{name}\" (causality=\"{causality}\", initial=\"{}\") must not have a start value ({sec})",
                 initial.map_or("none", Initial::as_str)
             ),
         ));
     }
-    if causality == Causality::Independent && value.value_type != ValueType::Real {
+    if causality == Causality::Independent && !value.value_type.is_float() {
         return Err(ModelDescriptionError::rule(
             line,
-            format!("the independent variable \"{name}\" must be Real (FMI 2.0 §2.2.7)"),
+            format!("the independent variable \"{name}\" must be {float} ({sec})"),
         ));
     }
-    if value.derivative.is_some() && value.value_type != ValueType::Real {
+    if value.derivative.is_some() && !value.value_type.is_float() {
         return Err(ModelDescriptionError::rule(
             value.line,
-            format!("variable \"{name}\": only Real variables have a derivative attribute"),
+            format!("variable \"{name}\": only {float} variables have a derivative attribute"),
         ));
     }
     Ok(ScalarVariable {
@@ -214,6 +317,7 @@ pub(super) fn check_variable(p: PendingVariable) -> Result<ScalarVariable> {
         start: value.start,
         unit: value.unit,
         derivative: value.derivative,
+        dimensions: p.dimensions,
         line,
     })
 }
@@ -226,7 +330,11 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
         .collect();
     check_type_units(md, &units)?;
     check_variables(md, &units)?;
-    check_settable_aliases(md)?;
+    match md.fmi {
+        // FMI 3.0 value references are unique (checked while resolving them), so no aliases.
+        FmiVersion::Fmi2 => check_settable_aliases(md)?,
+        FmiVersion::Fmi3 => check_one_independent(md)?,
+    }
     check_structure_indices(md)?;
     check_outputs_listed(md)?;
     check_derivatives_listed(md)
@@ -234,12 +342,13 @@ pub(super) fn check_model(md: &ModelDescription) -> Result<()> {
 
 /// Every SimpleType's unit is defined.
 fn check_type_units(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
+    let sec = section(md.fmi, "§2.2.2", "§2.4.3");
     for t in &md.type_definitions {
         if let Some(unit) = t.unit.as_deref().filter(|u| !units.contains(u)) {
             return Err(ModelDescriptionError::rule(
                 1,
                 format!(
-                    "SimpleType \"{}\" has unit=\"{unit}\", which UnitDefinitions does not define (FMI 2.0 §2.2.2)",
+                    "SimpleType \"{}\" has unit=\"{unit}\", which UnitDefinitions does not define ({sec})",
                     t.name
                 ),
             ));
@@ -251,6 +360,7 @@ fn check_type_units(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> 
 /// Each variable on its own and against the definitions: a unique name, at most one
 /// independent variable, a defined declared type and unit, a derivative inside the list.
 fn check_variables(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
+    let sec = section(md.fmi, "§2.2.2", "§2.4.3");
     let n = md.variables.len();
     let mut names: HashMap<&str, usize> = HashMap::new();
     let mut independent = None;
@@ -297,7 +407,7 @@ fn check_variables(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
             return Err(ModelDescriptionError::rule(
                 v.line,
                 format!(
-                    "variable \"{}\" has unit=\"{unit}\", which UnitDefinitions does not define (FMI 2.0 §2.2.2)",
+                    "variable \"{}\" has unit=\"{unit}\", which UnitDefinitions does not define ({sec})",
                     v.name
                 ),
             ));
@@ -318,6 +428,22 @@ fn check_variables(md: &ModelDescription, units: &HashSet<&str>) -> Result<()> {
     Ok(())
 }
 
+/// FMI 3.0 §2.4.7.4: exactly one variable has causality="independent" (fmpy refuses others).
+fn check_one_independent(md: &ModelDescription) -> Result<()> {
+    if md
+        .variables
+        .iter()
+        .any(|v| v.causality == Causality::Independent)
+    {
+        Ok(())
+    } else {
+        Err(ModelDescriptionError::rule(
+            1,
+            "no variable has causality=\"independent\"; an FMI 3.0 model description must define exactly one (FMI 3.0 §2.4.7.4)",
+        ))
+    }
+}
+
 /// Variables of one base type sharing a value reference are aliases of one value; an alias
 /// set can hold at most one input or parameter (FMI 2.0 §2.2.7), or setting one would
 /// silently overwrite the other.
@@ -328,10 +454,8 @@ fn check_settable_aliases(md: &ModelDescription) -> Result<()> {
             continue;
         }
         let base = match v.value_type {
-            ValueType::Real => "Real",
             ValueType::Integer | ValueType::Enumeration => "Integer",
-            ValueType::Boolean => "Boolean",
-            ValueType::String => "String",
+            other => other.as_str(),
         };
         if let Some(first) = settable.insert((base, v.value_reference), v) {
             return Err(ModelDescriptionError::rule(
@@ -355,6 +479,7 @@ fn check_settable_aliases(md: &ModelDescription) -> Result<()> {
 /// ModelStructure's indices and dependencies point into the variable list, with as many
 /// dependency kinds as dependencies.
 fn check_structure_indices(md: &ModelDescription) -> Result<()> {
+    let sec = section(md.fmi, "§2.2.8", "§2.4.8");
     let n = md.variables.len();
     let structure = &md.model_structure;
     for (list, unknowns) in [
@@ -373,7 +498,7 @@ fn check_structure_indices(md: &ModelDescription) -> Result<()> {
                 return Err(ModelDescriptionError::rule(
                     u.line,
                     format!(
-                        "ModelStructure/{list}: dependencies has {} entries but dependenciesKind {} (FMI 2.0 §2.2.8)",
+                        "ModelStructure/{list}: dependencies has {} entries but dependenciesKind {} ({sec})",
                         deps.len(),
                         kinds.len()
                     ),
@@ -387,6 +512,7 @@ fn check_structure_indices(md: &ModelDescription) -> Result<()> {
 
 /// ModelStructure/Outputs lists every output variable exactly once, and nothing else.
 fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
+    let sec = section(md.fmi, "§2.2.8", "§2.4.8");
     let structure = &md.model_structure;
     let mut listed = HashSet::new();
     for u in &structure.outputs {
@@ -395,7 +521,7 @@ fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
             return Err(ModelDescriptionError::rule(
                 u.line,
                 format!(
-                    "ModelStructure/Outputs lists index {} (\"{}\", causality=\"{}\"), which is not an output (FMI 2.0 §2.2.8)",
+                    "ModelStructure/Outputs lists index {} (\"{}\", causality=\"{}\"), which is not an output ({sec})",
                     u.index, v.name, v.causality
                 ),
             ));
@@ -404,7 +530,7 @@ fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
             return Err(ModelDescriptionError::rule(
                 u.line,
                 format!(
-                    "ModelStructure/Outputs lists index {} (\"{}\") twice (FMI 2.0 §2.2.8)",
+                    "ModelStructure/Outputs lists index {} (\"{}\") twice ({sec})",
                     u.index, v.name
                 ),
             ));
@@ -415,7 +541,7 @@ fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
             return Err(ModelDescriptionError::rule(
                 v.line,
                 format!(
-                    "output \"{}\" (index {}) is missing from ModelStructure/Outputs (FMI 2.0 §2.2.8)",
+                    "output \"{}\" (index {}) is missing from ModelStructure/Outputs ({sec})",
                     v.name,
                     i + 1
                 ),
@@ -427,13 +553,14 @@ fn check_outputs_listed(md: &ModelDescription) -> Result<()> {
 
 /// ModelStructure/Derivatives lists only variables with a derivative attribute.
 fn check_derivatives_listed(md: &ModelDescription) -> Result<()> {
+    let sec = section(md.fmi, "§2.2.8", "§2.4.8");
     for u in &md.model_structure.derivatives {
         let v = &md.variables[u.index - 1];
         if v.derivative.is_none() {
             return Err(ModelDescriptionError::rule(
                 u.line,
                 format!(
-                    "ModelStructure/Derivatives lists index {} (\"{}\"), which has no derivative attribute (FMI 2.0 §2.2.8)",
+                    "ModelStructure/Derivatives lists index {} (\"{}\"), which has no derivative attribute ({sec})",
                     u.index, v.name
                 ),
             ));
