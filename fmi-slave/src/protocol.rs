@@ -12,7 +12,8 @@ pub enum Status {
     Fatal,
 }
 
-/// States of the FMI 2.0 Co-Simulation state machine.
+/// States of the Co-Simulation state machine (FMI 2.0's names; FMI 3.0's Step Mode is
+/// `StepComplete`, and a discarded step leaves it `StepFailed`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum State {
     Instantiated,

@@ -1,6 +1,7 @@
-//! What a model implements to be exported as an FMI 2.0 Co-Simulation slave ([`Slave`]), and
-//! the FMU states it hands out ([`FmuStates`]). The C ABI over it is [`crate::exports`]; a model
-//! crate implements [`Slave`] on its instance type and calls [`crate::export_fmi2!`] once.
+//! What a model implements to be exported as an FMI 2.0 and FMI 3.0 Co-Simulation slave
+//! ([`Slave`]), and the FMU states it hands out ([`FmuStates`]). The C ABIs over it are in
+//! [`crate::c_abi`]; a model crate implements [`Slave`] on its instance type and calls
+//! [`crate::export_fmi2!`] and [`crate::export_fmi3!`] once.
 
 use std::collections::HashSet;
 use std::marker::PhantomData;
@@ -8,7 +9,7 @@ use std::marker::PhantomData;
 use crate::logger::{Category, Logger};
 use crate::protocol::{Call, GETTERS, RESET_OR_FREE, SETTERS, Standard, State, Status};
 
-/// One instance of a model behind the FMI 2.0 CS calls, in plain Rust types. The provided
+/// One instance of a model behind the FMI 2.0 and FMI 3.0 CS calls, in plain Rust types. The provided
 /// methods are the protocol's (logging an error enters `Error`, a call in a state that does
 /// not allow it is refused); the required ones are the model's.
 pub trait Slave: Sized {

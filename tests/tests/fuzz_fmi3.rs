@@ -308,6 +308,39 @@ impl Fmu {
                 })?;
             }
             A::WrongType(k) => self.wrong_type(k)?,
+            A::GetState | A::SetState(_) | A::FreeState(_) | A::Serialize(_) | A::ForeignState => {
+                self.fmu_state(a)?
+            }
+            A::NotProvided(k) => {
+                let (name, call): (&str, fn(fmi3Instance) -> fmi3Status) = match k {
+                    0 => ("fmi3EnterEventMode", |c| unsafe { fmi3EnterEventMode(c) }),
+                    1 => ("fmi3SetTime", |c| unsafe { fmi3SetTime(c, 1.0) }),
+                    _ => ("fmi3GetClock", |c| unsafe {
+                        let mut clock = false;
+                        fmi3GetClock(c, &I_B, 1, &mut clock)
+                    }),
+                };
+                self.expect(name, &[ERROR], |f| call(f.c))?;
+            }
+            A::Logging(known) => {
+                let category = if known {
+                    c"logEvents"
+                } else {
+                    c"logNoSuchCategory"
+                };
+                let cats = [category.as_ptr()];
+                self.expect("fmi3SetDebugLogging", Self::status(known), |f| unsafe {
+                    fmi3SetDebugLogging(f.c, true, 1, cats.as_ptr())
+                })?;
+            }
+        }
+        self.check_time()
+    }
+
+    /// The FMU-state calls: take, restore, free, serialize (a restored state brings back the
+    /// mode and time it captured), and a foreign pointer.
+    fn fmu_state(&mut self, a: &A) -> Result<(), TestCaseError> {
+        match *a {
             A::GetState => {
                 let mut s: fmi3FMUState = null_mut();
                 self.expect("fmi3GetFMUState", &[OK], |f| unsafe {
@@ -338,30 +371,9 @@ impl Fmu {
                     fmi3SetFMUState(f.c, foreign)
                 })?;
             }
-            A::NotProvided(k) => {
-                let (name, call): (&str, fn(fmi3Instance) -> fmi3Status) = match k {
-                    0 => ("fmi3EnterEventMode", |c| unsafe { fmi3EnterEventMode(c) }),
-                    1 => ("fmi3SetTime", |c| unsafe { fmi3SetTime(c, 1.0) }),
-                    _ => ("fmi3GetClock", |c| unsafe {
-                        let mut clock = false;
-                        fmi3GetClock(c, &I_B, 1, &mut clock)
-                    }),
-                };
-                self.expect(name, &[ERROR], |f| call(f.c))?;
-            }
-            A::Logging(known) => {
-                let category = if known {
-                    c"logEvents"
-                } else {
-                    c"logNoSuchCategory"
-                };
-                let cats = [category.as_ptr()];
-                self.expect("fmi3SetDebugLogging", Self::status(known), |f| unsafe {
-                    fmi3SetDebugLogging(f.c, true, 1, cats.as_ptr())
-                })?;
-            }
+            _ => unreachable!("not an FMU-state action"),
         }
-        self.check_time()
+        Ok(())
     }
 
     fn step(&mut self, off_clock: bool, h: f64) -> Result<(), TestCaseError> {

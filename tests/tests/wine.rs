@@ -7,6 +7,8 @@
 //! run prints how many values are bit-identical and which columns are not:
 //! - the plant FMU with the inputs of the fmpy cross-check (`orchestrator/tests/fmi_compare.rs`:
 //!   both currents with jumps, seed 7; a battery-current step and ramp);
+//! - the FMI 3.0 plant archive (`binaries/x86_64-windows` through the `fmi3*` functions) with
+//!   both currents;
 //! - `HessSystem.ssp` (the controller FMU's win64 binary driving the plant's) across the SIC
 //!   switch, as `ssp_fmpy.rs` runs it; the controller's wall-clock column is not compared.
 //!
@@ -254,7 +256,10 @@ fn assert_same(linux: &Path, windows: &Path, skip: &[&str], tolerance: Tolerance
 
 /// The plant FMU simulated by the Linux importer and by `hess.exe` under Wine.
 fn compare_plant(input: &Path, stop: f64, interval: f64, start: &[(&str, &str)]) {
-    let fmu = e2e::plant_fmu();
+    compare_plant_fmu(&e2e::plant_fmu(), input, stop, interval, start);
+}
+
+fn compare_plant_fmu(fmu: &Path, input: &Path, stop: f64, interval: f64, start: &[(&str, &str)]) {
     let dir = input.parent().unwrap();
     let stem = input.file_stem().unwrap().to_string_lossy();
     let linux = dir.join(format!("{stem}.linux.csv"));
@@ -270,7 +275,7 @@ fn compare_plant(input: &Path, stop: f64, interval: f64, start: &[(&str, &str)])
         input: Some(InputTable::read_csv(input).expect("read the input")),
         output_names: None,
     };
-    let result = simulate_file(&fmu, &options).expect("simulate on Linux");
+    let result = simulate_file(fmu, &options).expect("simulate on Linux");
     assert!(result.error.is_none(), "{:?}", result.error);
     result
         .write_csv_file(&linux)
@@ -278,7 +283,7 @@ fn compare_plant(input: &Path, stop: f64, interval: f64, start: &[(&str, &str)])
     let (stop, interval) = (stop.to_string(), interval.to_string());
     let mut args: Vec<std::ffi::OsString> = vec![
         "simulate".into(),
-        fmu.clone().into(),
+        fmu.into(),
         "--input".into(),
         input.into(),
         "--stop-time".into(),
@@ -306,6 +311,15 @@ fn plant_win64_under_wine_equals_linux64_with_both_currents() {
     let csv = dir.path().join("both.csv");
     write_both_currents(&csv);
     compare_plant(&csv, 45.0, 0.2, &[("seed", "7")]);
+}
+
+#[test]
+fn fmi3_plant_x86_64_windows_under_wine_equals_x86_64_linux() {
+    // The FMI 3.0 archive: hess.exe loads binaries/x86_64-windows through fmi3* functions.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("both3.csv");
+    write_both_currents(&csv);
+    compare_plant_fmu(&e2e::plant_fmu3(), &csv, 45.0, 0.2, &[("seed", "7")]);
 }
 
 #[test]

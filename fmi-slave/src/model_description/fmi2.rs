@@ -1,19 +1,15 @@
 //! The FMI 2.0 `modelDescription.xml` of a [`Description`].
 
-use super::{Description, Kind, escape};
+use super::{Description, Kind};
 
 impl Description<'_> {
     pub fn fmi2_xml(&self) -> String {
         let mut x = String::new();
-        self.prologue(&mut x);
-        self.fmi2_header(&mut x);
+        self.prologue(&mut x, "2.0", "guid", " numberOfEventIndicators=\"0\"");
+        self.fmi2_co_simulation(&mut x);
         self.definitions(&mut x, "", "status fmi2");
         x.push_str("  <ModelVariables>\n");
         for (i, v) in self.variables.iter().enumerate() {
-            let initial = v
-                .initial
-                .map(|s| format!(" initial=\"{s}\""))
-                .unwrap_or_default();
             // A choice is an Integer code here; its values are listed in the description.
             let (type_name, description) = match v.element.kind {
                 Kind::Real => ("Real", v.description.clone()),
@@ -25,15 +21,10 @@ impl Description<'_> {
                 },
             };
             x.push_str(&format!(
-                "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" \
-                 description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}>\n      \
+                "    <!-- index {} -->\n    <ScalarVariable {}>\n      \
                  <{type_name}{}/>\n    </ScalarVariable>\n",
                 i + 1,
-                escape(&v.name),
-                v.value_reference,
-                escape(&description),
-                v.causality,
-                v.variability,
+                v.common_attributes(&description),
                 v.element.attributes()
             ));
         }
@@ -42,18 +33,7 @@ impl Description<'_> {
         x
     }
 
-    fn fmi2_header(&self, x: &mut String) {
-        x.push_str(&format!(
-            "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{}\"\n  \
-             description=\"{}\"\n  \
-             generationTool=\"hess-sic {} {}\" version=\"{}\" variableNamingConvention=\"flat\" numberOfEventIndicators=\"0\">\n",
-            self.model_name,
-            self.guid,
-            escape(self.description),
-            self.tool,
-            self.version,
-            self.version
-        ));
+    fn fmi2_co_simulation(&self, x: &mut String) {
         x.push_str(&format!(
             "  <CoSimulation modelIdentifier=\"{}\" needsExecutionTool=\"false\" \
              canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" \

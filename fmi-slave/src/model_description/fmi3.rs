@@ -7,8 +7,8 @@ use super::{Description, Kind, TIME_VALUE_REFERENCE, escape};
 impl Description<'_> {
     pub fn fmi3_xml(&self) -> String {
         let mut x = String::new();
-        self.prologue(&mut x);
-        self.fmi3_header(&mut x);
+        self.prologue(&mut x, "3.0", "instantiationToken", "");
+        self.fmi3_co_simulation(&mut x);
         self.definitions(&mut x, &self.type_definitions(), "status fmi3");
         x.push_str("  <ModelVariables>\n");
         x.push_str(&format!(
@@ -16,10 +16,6 @@ impl Description<'_> {
              description=\"Simulation time\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>\n"
         ));
         for v in &self.variables {
-            let initial = v
-                .initial
-                .map(|s| format!(" initial=\"{s}\""))
-                .unwrap_or_default();
             let (type_name, declared) = match v.element.kind {
                 Kind::Real => ("Float64", String::new()),
                 Kind::Integer => ("Int32", String::new()),
@@ -27,13 +23,8 @@ impl Description<'_> {
                 Kind::Enumeration(name) => ("Enumeration", format!(" declaredType=\"{name}\"")),
             };
             x.push_str(&format!(
-                "    <{type_name} name=\"{}\" valueReference=\"{}\" description=\"{}\" \
-                 causality=\"{}\" variability=\"{}\"{initial}{declared}{}/>\n",
-                escape(&v.name),
-                v.value_reference,
-                escape(&v.description),
-                v.causality,
-                v.variability,
+                "    <{type_name} {}{declared}{}/>\n",
+                v.common_attributes(&v.description),
                 v.element.attributes()
             ));
         }
@@ -42,18 +33,7 @@ impl Description<'_> {
         x
     }
 
-    fn fmi3_header(&self, x: &mut String) {
-        x.push_str(&format!(
-            "<fmiModelDescription fmiVersion=\"3.0\" modelName=\"{}\" instantiationToken=\"{}\"\n  \
-             description=\"{}\"\n  \
-             generationTool=\"hess-sic {} {}\" version=\"{}\" variableNamingConvention=\"flat\">\n",
-            self.model_name,
-            self.guid,
-            escape(self.description),
-            self.tool,
-            self.version,
-            self.version
-        ));
+    fn fmi3_co_simulation(&self, x: &mut String) {
         x.push_str(&format!(
             "  <CoSimulation modelIdentifier=\"{}\" needsExecutionTool=\"false\" \
              canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"true\" \

@@ -1,16 +1,16 @@
-//! The FMI 2.0 Co-Simulation layer of the controller.
+//! The FMI 2.0 and FMI 3.0 Co-Simulation layer of the controller.
 //!
 //! | file | what it holds |
 //! |---|---|
 //! | `variables.rs` | the interface table (value references, types, ranges, descriptions) and the GUID |
-//! | `model_description.rs` | `modelDescription.xml`, generated from the table |
+//! | `model_description.rs` | the model description (FMI 2.0 and FMI 3.0 XML), generated from the table |
 //! | `documentation.rs` | `documentation/index.html`, generated from the table |
 //! | `instance.rs` | the controller's side of each call (a `fmi_slave::slave::Slave`) and the sample timing |
-//! | `exports.rs` | the `extern "C"` functions: `fmi_slave::export_fmi2!` over the instance |
+//! | `exports.rs` | the `extern "C"` functions: `fmi_slave::export_fmi2!` and `export_fmi3!` over the instance |
 //! | `snapshot.rs` | the serialized FMU state (versioned bytes) |
 //!
-//! The protocol (the state machine, the C ABI with its pointer checks and panic barrier, the
-//! model description's XML, the GUID, the logger) lives once in the shared `fmi-slave` crate,
+//! The protocol (the state machine, both C ABIs with their pointer checks and panic barrier, the
+//! model descriptions' XML, the GUID, the logger) lives once in the shared `fmi-slave` crate,
 //! used by both FMUs.
 
 pub mod documentation;
