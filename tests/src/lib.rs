@@ -8,6 +8,7 @@ use std::sync::Mutex;
 use fmi2_sys::*;
 
 pub mod input_table;
+pub mod macho;
 pub mod plant_abi;
 pub mod seed;
 

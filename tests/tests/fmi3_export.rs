@@ -3,7 +3,8 @@
 //! seed) and an FMU state serialized and restored, fmpy's `simulate_fmu` with an input table, and
 //! both FMUs in a closed loop with the controller's arm set as an FMI 3.0 Enumeration — each
 //! bit-identical to FMI 2.0 (the archives carry the same binaries). And the archives themselves:
-//! the binary of each is byte for byte the FMI 2.0 archive's, under FMI 3.0's platform tuples.
+//! each binary is byte for byte the FMI 2.0 archive's, under FMI 3.0's platform tuples (each
+//! macOS tuple: its slice of the universal binary).
 
 use std::ffi::OsStr;
 use std::io::Read;
@@ -114,19 +115,33 @@ fn each_fmi3_archive_carries_the_fmi2_binaries_under_fmi3_platform_tuples() {
         };
         let (b2, b3) = (binaries(&two), binaries(&three));
         assert!(!b2.is_empty(), "no binaries in the FMI 2.0 archive");
+        let find = |want: &str| b3.iter().find(|(n, _)| n == want).map(|(_, b)| b);
         for (name, bytes) in &b2 {
             let (folder, file) = name["binaries/".len()..].split_once('/').expect("folder");
-            let tuples: &[&str] = match folder {
-                "linux64" => &["x86_64-linux"],
-                "win64" => &["x86_64-windows"],
-                "darwin64" => &["x86_64-darwin", "aarch64-darwin"],
+            // (FMI 3.0 path, the bytes it must hold)
+            let expected: Vec<(String, &[u8])> = match folder {
+                "linux64" => vec![(format!("binaries/x86_64-linux/{file}"), bytes)],
+                "win64" => vec![(format!("binaries/x86_64-windows/{file}"), bytes)],
+                "darwin64" => e2e::macho::fat_slices(bytes)
+                    .expect("a universal binary")
+                    .into_iter()
+                    .map(|s| {
+                        let tuple = match s.cpu_type {
+                            e2e::macho::CPU_X86_64 => "x86_64-darwin",
+                            e2e::macho::CPU_ARM64 => "aarch64-darwin",
+                            other => panic!("{name}: unexpected CPU type {other:#x}"),
+                        };
+                        (
+                            format!("binaries/{tuple}/{file}"),
+                            &bytes[s.offset..s.offset + s.size],
+                        )
+                    })
+                    .collect(),
                 other => panic!("unknown FMI 2.0 platform folder {other}"),
             };
-            for t in tuples {
-                let want = format!("binaries/{t}/{file}");
-                let got = b3.iter().find(|(n, _)| *n == want);
+            for (want, bytes) in expected {
                 assert!(
-                    got.is_some_and(|(_, b)| b == bytes),
+                    find(&want).is_some_and(|b| b == bytes),
                     "{want} is missing or differs from {name}"
                 );
             }

@@ -264,15 +264,10 @@ fn le32(d: &[u8], at: usize) -> Result<u32, String> {
 
 /// The (offset, size) of each slice of a universal (fat) Mach-O file.
 fn fat_slices(data: &[u8]) -> Result<Vec<(usize, usize)>, String> {
-    if be32(data, 0)? != 0xcafe_babe {
-        return Err("not a universal Mach-O file (no FAT_MAGIC)".into());
-    }
-    (0..be32(data, 4)? as usize)
-        .map(|k| {
-            let at = 8 + 20 * k;
-            Ok((be32(data, at + 8)? as usize, be32(data, at + 12)? as usize))
-        })
-        .collect()
+    Ok(e2e::macho::fat_slices(data)?
+        .into_iter()
+        .map(|s| (s.offset, s.size))
+        .collect())
 }
 
 /// Load commands of a 64-bit little-endian Mach-O slice: (cmd, offset of the command).

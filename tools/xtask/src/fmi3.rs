@@ -4,19 +4,21 @@
 //!   `HessController.fmu` from the FMI 2.0 archives in `DIR` (default `target/fmu`), which
 //!   must be packaged first. Each binary exports the FMI 2.0 and the FMI 3.0 functions, so the
 //!   FMI 3.0 archive carries the **same binaries**, byte for byte, under FMI 3.0's platform
-//!   tuples; only the model description differs (and a note heads the documentation).
+//!   tuples (the universal macOS binary split into its x86_64 and arm64 slices); only the model
+//!   description differs (and a note heads the documentation).
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::{controller, root};
 
-/// The FMI 2.0 platform folders and their FMI 3.0 tuples. The macOS binary is universal
-/// (x86_64 + arm64), so it serves both macOS tuples.
-const FOLDERS: &[(&str, &[&str])] = &[
-    ("linux64", &["x86_64-linux"]),
-    ("win64", &["x86_64-windows"]),
-    ("darwin64", &["x86_64-darwin", "aarch64-darwin"]),
+/// The FMI 2.0 platform folders and their FMI 3.0 tuples. The macOS binary is universal:
+/// each macOS tuple gets its architecture's slice (a thin Mach-O, what `lipo -thin` writes).
+const FOLDERS: &[(&str, &str)] = &[("linux64", "x86_64-linux"), ("win64", "x86_64-windows")];
+/// `CPU_TYPE_X86_64`, `CPU_TYPE_ARM64` of a universal binary's slices, and their FMI 3.0 tuples.
+const DARWIN: &[(u32, &str)] = &[
+    (0x0100_0007, "x86_64-darwin"),
+    (0x0100_000c, "aarch64-darwin"),
 ];
 
 /// The FMUs: model identifier and its FMI 3.0 model description.
@@ -46,26 +48,61 @@ pub fn model_descriptions(check: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// `binaries/<fmi2 folder>/<file>` → the FMI 3.0 entries of the same bytes.
-fn renamed(name: &str) -> Result<Vec<String>, String> {
+/// An FMI 2.0 archive entry as the FMI 3.0 entries: a binary under its tuple (the same bytes;
+/// the universal macOS binary as one slice per tuple), anything else as it is.
+fn renamed(name: &str, bytes: Vec<u8>) -> Result<Vec<(String, Vec<u8>)>, String> {
     let Some(rest) = name.strip_prefix("binaries/") else {
-        return Ok(vec![name.to_string()]);
+        return Ok(vec![(name.to_string(), bytes)]);
     };
     let (folder, file) = rest
         .split_once('/')
         .ok_or_else(|| format!("unexpected entry {name}"))?;
-    let (_, tuples) = FOLDERS
+    if folder == "darwin64" {
+        return thin_slices(&bytes, name)?
+            .into_iter()
+            .map(|(tuple, slice)| Ok((format!("binaries/{tuple}/{file}"), slice)))
+            .collect();
+    }
+    let (_, tuple) = FOLDERS
         .iter()
         .find(|(f, _)| *f == folder)
         .ok_or_else(|| format!("unknown platform folder in {name}"))?;
-    Ok(tuples
-        .iter()
-        .map(|t| format!("binaries/{t}/{file}"))
-        .collect())
+    Ok(vec![(format!("binaries/{tuple}/{file}"), bytes)])
+}
+
+/// The slices of a universal Mach-O (big-endian `fat_header`, 20-byte `fat_arch` records) for
+/// the tuples of [`DARWIN`]; each must be there.
+fn thin_slices(data: &[u8], name: &str) -> Result<Vec<(&'static str, Vec<u8>)>, String> {
+    let be32 = |at: usize| {
+        data.get(at..at + 4)
+            .map(|b| u32::from_be_bytes(b.try_into().expect("4 bytes")))
+            .ok_or_else(|| format!("{name}: truncated Mach-O header"))
+    };
+    if be32(0)? != 0xcafe_babe {
+        return Err(format!("{name}: not a universal Mach-O binary"));
+    }
+    let mut slices = Vec::new();
+    for k in 0..be32(4)? as usize {
+        let at = 8 + 20 * k;
+        let (cpu, offset, size) = (be32(at)?, be32(at + 8)? as usize, be32(at + 12)? as usize);
+        if let Some((_, tuple)) = DARWIN.iter().find(|(c, _)| *c == cpu) {
+            let slice = data
+                .get(offset..offset + size)
+                .ok_or_else(|| format!("{name}: slice {k} runs past the end"))?;
+            slices.push((*tuple, slice.to_vec()));
+        }
+    }
+    if slices.len() != DARWIN.len() {
+        return Err(format!(
+            "{name}: not exactly one x86_64 and one arm64 slice"
+        ));
+    }
+    Ok(slices)
 }
 
 const DOCUMENTATION_NOTE: &str = "<p><b>FMI 3.0.</b> This is the FMI 3.0 Co-Simulation archive of \
-     the FMU; its binaries are those of the FMI 2.0 archive, which export both standards' functions. \
+     the FMU; its binaries are those of the FMI 2.0 archive (the universal macOS binary as its two \
+     slices), which export both standards' functions. \
      Below, FMI 2.0 names stand for their FMI 3.0 counterparts: fmi2SetReal/fmi2GetReal for \
      fmi3SetFloat64/fmi3GetFloat64, Integer for Int32 (a choice's Integer code: an Enumeration, read \
      and written with fmi3GetInt64/fmi3SetInt64), fmi2SetupExperiment + fmi2EnterInitializationMode \
@@ -102,9 +139,7 @@ fn fmi3_archive(from: &Path, out: &Path, model_description: &str) -> Result<(), 
             }
             _ => {}
         }
-        for renamed in renamed(&name)? {
-            entries.push((renamed, bytes.clone()));
-        }
+        entries.extend(renamed(&name, bytes)?);
     }
     controller::write_zip(out, &entries)?;
     let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
