@@ -81,3 +81,50 @@ fn the_fmi3_plant_gives_the_fmi2_plants_closed_loop_bit_for_bit() {
         specs2.iter().map(|s| &s.name).collect::<Vec<_>>()
     );
 }
+
+/// A step the plant refuses (a charging ramp fills the cell at t = 338.99 s) ends the FMI 3.0
+/// run as it ends the FMI 2.0 one: `fmi3Discard` with `terminateSimulation`, the last successful
+/// time recorded, no error — the two result tables byte for byte (fmpy 0.3.32 raises on an FMI 3.0
+/// Discard, so the FMI 2.0 run, itself compared with fmpy, is the reference).
+#[test]
+fn a_discarded_step_ends_the_fmi3_simulation_as_the_fmi2_one() {
+    use orchestrator::fmi::input::InputTable;
+    use orchestrator::fmi::simulate::{SimulationOptions, simulate_file};
+    let dir = tempfile::tempdir().unwrap();
+    let ramp = dir.path().join("ramp.csv");
+    std::fs::write(&ramp, "\"time\",\"i_b\"\n0.0,-50.0\n1000.0,50.0\n").unwrap();
+    let options = SimulationOptions {
+        start_time: None,
+        stop_time: Some(1000.0),
+        output_interval: Some(0.01),
+        start_values: Default::default(),
+        input: Some(InputTable::read_csv(&ramp).unwrap()),
+        output_names: None,
+    };
+    let mut tables = Vec::new();
+    for fmu in [
+        support::plant_fmu(),
+        support::project_fmu3("HESS_FMU3", "target/fmu/fmi3/HessPlant.fmu"),
+    ] {
+        let result = simulate_file(&fmu, &options).unwrap();
+        assert!(
+            result.error.is_none(),
+            "{}: {:?}",
+            fmu.display(),
+            result.error
+        );
+        let last = result.samples.last().expect("samples").time;
+        assert!(
+            (last - 338.99).abs() < 1e-9,
+            "{}: ends at {last}, not at the refused step",
+            fmu.display()
+        );
+        let mut csv = Vec::new();
+        result.write_csv(&mut csv).unwrap();
+        tables.push(csv);
+    }
+    assert!(
+        tables[0] == tables[1],
+        "the FMI 2.0 and FMI 3.0 tables differ"
+    );
+}

@@ -187,21 +187,25 @@ unsafe fn forward(
     message: String,
 ) {
     let status = Status::from_raw(status).unwrap_or(Status::Error);
+    // SAFETY: the importer sets the environment to a LogSink that outlives the instance (it
+    // is freed after the instance). Only `&self` methods are used.
+    let sink = (!env.is_null()).then(|| unsafe { &*(env as *const LogSink) });
+    let label = match sink {
+        Some(sink) if sink.fmi3 => status.as_str().replacen("fmi2", "fmi3", 1),
+        _ => status.as_str().to_owned(),
+    };
     match status {
         Status::Ok | Status::Pending => {
             tracing::debug!(target: "fmu", instance, category, "{message}")
         }
         Status::Warning | Status::Discard => {
-            tracing::warn!(target: "fmu", instance, category, %status, "{message}")
+            tracing::warn!(target: "fmu", instance, category, status = %label, "{message}")
         }
         Status::Error | Status::Fatal => {
-            tracing::error!(target: "fmu", instance, category, %status, "{message}")
+            tracing::error!(target: "fmu", instance, category, status = %label, "{message}")
         }
     }
-    if !env.is_null() {
-        // SAFETY: the importer sets componentEnvironment to a LogSink that outlives the
-        // instance (it is freed after fmi2FreeInstance). Only `&self` methods are used.
-        let sink = unsafe { &*(env as *const LogSink) };
+    if let Some(sink) = sink {
         sink.push(LogMessage {
             status,
             category,

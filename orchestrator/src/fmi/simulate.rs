@@ -25,7 +25,8 @@
 //! Deviations (documented, never silent): an Error/Fatal stops the run with the status and
 //! time but returns the samples recorded so far (fmpy raises and loses them); a Discard
 //! without the FMU asking to terminate stops the run too (fmpy 2.0 would retry the same step,
-//! fmpy 3.0 raises). Types fmpy records but this importer does not read (Float32, Int8, …)
+//! fmpy 3.0 raises); a Discard with it records the last successful time and ends the run in
+//! both versions (fmpy 3.0 raises there too). Types fmpy records but this importer does not read (Float32, Int8, …)
 //! are refused with an error naming the variable.
 
 use std::fmt::Write as _;
@@ -68,7 +69,7 @@ pub enum SimulateError {
         source: InstanceError,
     },
     #[error(
-        "the simulation stopped at t = {time}: fmi2DoStep returned fmi2Discard and the FMU did not ask to terminate"
+        "the simulation stopped at t = {time}: DoStep returned Discard and the FMU did not ask to terminate"
     )]
     Discarded { time: f64 },
     #[error("cannot write {path}: {message}")]
@@ -507,17 +508,33 @@ fn step_fmi2(
     }
 }
 
-/// FMI 3.0: `fmi3DoStep` (no event mode, early return not allowed, as fmpy's defaults).
+/// FMI 3.0: `fmi3DoStep` (no event mode, early return not allowed, as fmpy's defaults). A
+/// Discard with `terminateSimulation` records the last successful time and stops, as for
+/// FMI 2.0 (fmpy 0.3.32 raises instead).
 fn step_fmi3(
     instance: &mut Instance,
+    recorder: &mut Recorder,
     time: f64,
     next_point: f64,
-) -> Result<(f64, bool), SimulateError> {
+) -> (StepEnd, bool) {
     match instance.do_step_info(time, next_point - time, true) {
-        Ok((Status::Discard, _)) => Err(SimulateError::Discarded { time }),
-        Ok((_, info)) if info.early_return => Err(SimulateError::EarlyReturn { time }),
-        Ok((_, info)) => Ok((next_point, info.terminate_simulation)),
-        Err(source) => Err(SimulateError::Step { time, source }),
+        Ok((Status::Discard, info)) if info.terminate_simulation => {
+            let last = info.last_successful_time;
+            match recorder.sample(instance, last) {
+                Ok(()) => (StepEnd::Terminated, true),
+                Err(source) => (
+                    StepEnd::Failed(SimulateError::Step { time: last, source }),
+                    true,
+                ),
+            }
+        }
+        Ok((Status::Discard, _)) => (StepEnd::Failed(SimulateError::Discarded { time }), false),
+        Ok((_, info)) if info.early_return => {
+            (StepEnd::Failed(SimulateError::EarlyReturn { time }), false)
+        }
+        // Record at the new time first, then stop if the FMU asked to terminate.
+        Ok((_, info)) => (StepEnd::Continue(next_point), info.terminate_simulation),
+        Err(source) => (StepEnd::Failed(SimulateError::Step { time, source }), false),
     }
 }
 
@@ -624,16 +641,12 @@ pub fn simulate(fmu: &Fmu, options: &SimulationOptions) -> Result<SimulationResu
             error = Some(SimulateError::Step { time, source });
             break;
         }
-        let mut terminate = false;
-        let end = match model.fmi {
-            FmiVersion::Fmi2 => step_fmi2(&mut instance, &mut recorder, time, next_point),
-            FmiVersion::Fmi3 => match step_fmi3(&mut instance, time, next_point) {
-                Ok((t, asked)) => {
-                    terminate = asked;
-                    StepEnd::Continue(t)
-                }
-                Err(e) => StepEnd::Failed(e),
-            },
+        let (end, terminate) = match model.fmi {
+            FmiVersion::Fmi2 => (
+                step_fmi2(&mut instance, &mut recorder, time, next_point),
+                false,
+            ),
+            FmiVersion::Fmi3 => step_fmi3(&mut instance, &mut recorder, time, next_point),
         };
         match end {
             StepEnd::Continue(t) => time = t,
