@@ -4,7 +4,10 @@ measured in the same run (each run as a separate process, result CSV written, be
 
     fmi_wall_bench.py FMU --hess PATH [--input-name i_b] [--steps 100000] [--repeat 3]
 
-The input is a ramp on one Real input over the whole run. Prints both times and the ratio.
+The input is a ramp on one Real input over the whole run, from +50 to -50 (the plant discharges
+first and charges back, so no state of charge reaches a bound: a refused step would end both runs
+early). Both result tables must have every row (steps + 1), else the script fails. Prints both
+times and the ratio.
 """
 import argparse
 import os
@@ -40,12 +43,17 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         csv = os.path.join(tmp, "input.csv")
         with open(csv, "w") as f:
-            f.write(f'"time","{args.input_name}"\n0.0,-50.0\n{stop!r},50.0\n')
+            f.write(f'"time","{args.input_name}"\n0.0,50.0\n{stop!r},-50.0\n')
         common = ["--stop-time", repr(stop), "--output-interval", repr(args.interval)]
         hess = best_time([args.hess, "simulate", args.fmu, "--input", csv, "--output",
                           os.path.join(tmp, "hess.csv")] + common, args.repeat)
         fmpy = best_time(fmpy_cli + ["simulate", args.fmu, "--input-file", csv, "--output-file",
                                      os.path.join(tmp, "fmpy.csv")] + common, args.repeat)
+        for name in ("hess.csv", "fmpy.csv"):
+            with open(os.path.join(tmp, name)) as f:
+                rows = sum(1 for _ in f) - 1
+            if rows != args.steps + 1:
+                sys.exit(f"{name}: {rows} rows, expected {args.steps + 1}: the run ended early")
     print(f"{args.steps} steps of {os.path.basename(args.fmu)}: hess {hess:.3f} s, fmpy {fmpy:.3f} s, "
           f"fmpy/hess = {fmpy / hess:.1f}x (best of {args.repeat}, process wall time incl. CSV)")
 
