@@ -111,22 +111,7 @@ fn c_fixture_discrete_integer_input_matches_fmpy() {
 }
 
 fn build_pythonfmu(dir: &Path) -> PathBuf {
-    let python = python();
-    let script = fixtures().join("pythonfmu/PyIntegrator.py");
-    let out = Command::new(&python)
-        .args(["-m", "pythonfmu", "build", "-f"])
-        .arg(&script)
-        .arg("-d")
-        .arg(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "pythonfmu build failed: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    dir.join("PyIntegrator.fmu")
+    build_python_fmu(&python(), "pythonfmu", "PyIntegrator", dir)
 }
 
 #[test]

@@ -9,16 +9,7 @@ use std::fmt::Write as _;
 /// significant digits (correctly rounded), trailing zeros dropped, scientific notation when
 /// the decimal exponent is < -4 or >= 16 (`1e-05`, `1.5e+16`), `0`, `-0`, `inf`, `nan`.
 pub fn push_g16(out: &mut String, x: f64) {
-    if x.is_nan() {
-        out.push_str("nan");
-        return;
-    }
-    if x.is_infinite() {
-        out.push_str(if x > 0.0 { "inf" } else { "-inf" });
-        return;
-    }
-    if x == 0.0 {
-        out.push_str(if x.is_sign_negative() { "-0" } else { "0" });
+    if push_special(out, x, ["0", "-0"]) {
         return;
     }
     // `{:.15e}`: 16 significant digits, correctly rounded, as "d.ddddddddddddddde<exp>".
@@ -78,16 +69,7 @@ pub fn python_float(x: f64) -> String {
 /// [`python_float`] appended to `out`, with no allocation of its own: the CSV writers call it
 /// for every number (it was 87 % of `hess simulate`'s instructions as `format!` + collects).
 pub fn push_python_float(out: &mut String, x: f64) {
-    if x.is_nan() {
-        out.push_str("nan");
-        return;
-    }
-    if x.is_infinite() {
-        out.push_str(if x > 0.0 { "inf" } else { "-inf" });
-        return;
-    }
-    if x == 0.0 {
-        out.push_str(if x.is_sign_negative() { "-0.0" } else { "0.0" });
+    if push_special(out, x, ["0.0", "-0.0"]) {
         return;
     }
     // ryu's shortest round-trip digits (the same digits as Python's repr), in its own layout
@@ -164,6 +146,22 @@ pub fn quoted(name: &str) -> String {
 /// NumPy `str()` of a bool.
 pub fn python_bool(b: bool) -> &'static str {
     if b { "True" } else { "False" }
+}
+
+/// NaN, ±inf and ±0 as Python writes them (`zeros`: the texts of +0 and -0 in the format);
+/// `false` for any other number, which is left to the caller.
+fn push_special(out: &mut String, x: f64, zeros: [&str; 2]) -> bool {
+    let text = if x.is_nan() {
+        "nan"
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }
+    } else if x == 0.0 {
+        zeros[usize::from(x.is_sign_negative())]
+    } else {
+        return false;
+    };
+    out.push_str(text);
+    true
 }
 
 #[cfg(test)]
